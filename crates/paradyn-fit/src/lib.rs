@@ -1,0 +1,1 @@
+//! Filling-constant fits (placeholder until the fit crate lands).

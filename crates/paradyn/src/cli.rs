@@ -1,0 +1,22 @@
+//! Command-line arguments (clap derive). The doc comments are the help text.
+use clap::{Parser, Subcommand};
+
+/// paradyn — design the recovery sequence of a parachute-retarded store.
+///
+/// Simulates the drop (canopy filling, added mass, opening loads, pyrotechnic impulses),
+/// searches the minimum firing height and timer settings, fits filling constants to
+/// wind-tunnel records and writes design-review reports.
+#[derive(Debug, Parser)]
+#[command(name = "paradyn", version, about, long_about = None)]
+pub struct Args {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Fly one scenario and print its summary (events, openings, loads, impact).
+    Simulate(crate::cmd::simulate::SimulateCommand),
+    /// Fit the filling constants A, B, C to wind-tunnel records (CSV).
+    Fit(crate::cmd::fit::FitCommand),
+}

@@ -1,0 +1,117 @@
+//! Output helpers shared by the subcommands: atomic output directories and stdout writes.
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{CliError, Result};
+
+/// Text or JSON on stdout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Text,
+    Json,
+}
+
+/// Print to stdout; a closed pipe becomes [`CliError::BrokenPipe`].
+pub fn print(s: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(s.as_bytes())?;
+    out.flush()?;
+    Ok(())
+}
+
+/// An output directory that appears complete or not at all.
+///
+/// Files are written into a hidden staging directory beside the target; [`OutDir::commit`]
+/// moves them into the target (which must be new or empty) by rename. Dropping an uncommitted
+/// `OutDir` removes the staging directory, so a failed run leaves nothing behind.
+pub struct OutDir {
+    target: PathBuf,
+    staging: PathBuf,
+    committed: bool,
+}
+
+impl OutDir {
+    /// Check that `target` is new or an empty directory and create the staging directory.
+    pub fn create(target: &Path) -> Result<Self> {
+        if target.exists() {
+            if !target.is_dir() {
+                return Err(CliError::input(format!(
+                    "--out {}: exists and is not a directory",
+                    target.display()
+                )));
+            }
+            let mut entries = fs::read_dir(target).map_err(|e| {
+                CliError::input(format!("--out {}: cannot read: {e}", target.display()))
+            })?;
+            if entries.next().is_some() {
+                return Err(CliError::input(format!(
+                    "--out {}: directory is not empty (choose a new or empty directory)",
+                    target.display()
+                )));
+            }
+        }
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        fs::create_dir_all(&parent).map_err(|e| {
+            CliError::input(format!("--out {}: cannot create parent: {e}", target.display()))
+        })?;
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".into());
+        let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
+        if staging.exists() {
+            let _ = fs::remove_dir_all(&staging);
+        }
+        fs::create_dir_all(&staging).map_err(|e| {
+            CliError::failed(format!("cannot create {}: {e}", staging.display()))
+        })?;
+        Ok(Self { target: target.to_path_buf(), staging, committed: false })
+    }
+
+    /// Path of `name` inside the staging directory (create subdirectories as needed).
+    pub fn path(&self, name: &str) -> Result<PathBuf> {
+        let p = self.staging.join(name);
+        if let Some(dir) = p.parent() {
+            fs::create_dir_all(dir)
+                .map_err(|e| CliError::failed(format!("cannot create {}: {e}", dir.display())))?;
+        }
+        Ok(p)
+    }
+
+    /// Write a whole file into the staging directory.
+    pub fn write(&self, name: &str, contents: &[u8]) -> Result<()> {
+        let p = self.path(name)?;
+        fs::write(&p, contents)
+            .map_err(|e| CliError::failed(format!("cannot write {}: {e}", p.display())))
+    }
+
+    /// Move everything into the target directory.
+    pub fn commit(mut self) -> Result<()> {
+        if self.target.exists() {
+            // Empty (checked at creation): remove it so the rename can take its place.
+            fs::remove_dir(&self.target).map_err(|e| {
+                CliError::failed(format!("cannot replace {}: {e}", self.target.display()))
+            })?;
+        }
+        fs::rename(&self.staging, &self.target).map_err(|e| {
+            CliError::failed(format!(
+                "cannot move output into {}: {e}",
+                self.target.display()
+            ))
+        })?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = fs::remove_dir_all(&self.staging);
+        }
+    }
+}

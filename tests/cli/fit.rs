@@ -1,0 +1,1 @@
+//! `paradyn fit` tests (to be written with the fit command).
