@@ -117,7 +117,11 @@ mod tests {
     #[test]
     fn fill_time_is_eq_14() {
         // Paper drag chute: C = 2, S = 40.5 m², V0 = 66 m/s → t_f = 2·√40.5/66.
-        let k = FillingConstants { a: 1.0, b: 3.0, c: 2.0 };
+        let k = FillingConstants {
+            a: 1.0,
+            b: 3.0,
+            c: 2.0,
+        };
         assert!((k.fill_time(40.5, 66.0) - 2.0 * 40.5f64.sqrt() / 66.0).abs() < 1e-15);
     }
 }

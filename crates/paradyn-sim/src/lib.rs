@@ -3,4 +3,19 @@
 //! Pure: no files, no printing, no command line. A scenario comes in as JSON text or a
 //! `serde_json::Value`, is validated once into a [`model::Model`], and is flown by
 //! [`flight::fly`]. The physics is `shared/MODEL.md` (the paper's eqs. 1–14).
+pub mod atmosphere;
+pub mod error;
 pub mod filling;
+pub mod flight;
+pub mod model;
+pub mod ode;
+pub mod paths;
+pub mod scenario;
+pub mod summary;
+pub mod units;
+pub mod wind;
+
+pub use error::{Error, Result};
+pub use flight::{fly, fly_summary, FlyOptions};
+pub use model::{Model, Param};
+pub use summary::{Flight, Summary};

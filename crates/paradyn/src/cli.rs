@@ -17,6 +17,10 @@ pub struct Args {
 pub enum Command {
     /// Fly one scenario and print its summary (events, openings, loads, impact).
     Simulate(crate::cmd::simulate::SimulateCommand),
+    /// Search the minimum firing height, the latest opening, or optimise the sequence.
+    Design(crate::cmd::design::DesignCommand),
+    /// Run a batch of studies and write a design-review report.
+    Batch(crate::cmd::batch::BatchCommand),
     /// Fit the filling constants A, B, C to wind-tunnel records (CSV).
     Fit(crate::cmd::fit::FitCommand),
 }

@@ -4,6 +4,7 @@ mod cli;
 mod cmd;
 mod error;
 mod output;
+mod scenario_file;
 
 use std::process::ExitCode;
 

@@ -41,9 +41,8 @@ impl OutDir {
                     target.display()
                 )));
             }
-            let mut entries = fs::read_dir(target).map_err(|e| {
-                CliError::input(format!("--out {}: cannot read: {e}", target.display()))
-            })?;
+            let mut entries = fs::read_dir(target)
+                .map_err(|e| CliError::input(format!("--out {}: cannot read: {e}", target.display())))?;
             if entries.next().is_some() {
                 return Err(CliError::input(format!(
                     "--out {}: directory is not empty (choose a new or empty directory)",
@@ -55,9 +54,8 @@ impl OutDir {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        fs::create_dir_all(&parent).map_err(|e| {
-            CliError::input(format!("--out {}: cannot create parent: {e}", target.display()))
-        })?;
+        fs::create_dir_all(&parent)
+            .map_err(|e| CliError::input(format!("--out {}: cannot create parent: {e}", target.display())))?;
         let name = target
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -66,10 +64,13 @@ impl OutDir {
         if staging.exists() {
             let _ = fs::remove_dir_all(&staging);
         }
-        fs::create_dir_all(&staging).map_err(|e| {
-            CliError::failed(format!("cannot create {}: {e}", staging.display()))
-        })?;
-        Ok(Self { target: target.to_path_buf(), staging, committed: false })
+        fs::create_dir_all(&staging)
+            .map_err(|e| CliError::failed(format!("cannot create {}: {e}", staging.display())))?;
+        Ok(Self {
+            target: target.to_path_buf(),
+            staging,
+            committed: false,
+        })
     }
 
     /// Path of `name` inside the staging directory (create subdirectories as needed).
@@ -85,23 +86,18 @@ impl OutDir {
     /// Write a whole file into the staging directory.
     pub fn write(&self, name: &str, contents: &[u8]) -> Result<()> {
         let p = self.path(name)?;
-        fs::write(&p, contents)
-            .map_err(|e| CliError::failed(format!("cannot write {}: {e}", p.display())))
+        fs::write(&p, contents).map_err(|e| CliError::failed(format!("cannot write {}: {e}", p.display())))
     }
 
     /// Move everything into the target directory.
     pub fn commit(mut self) -> Result<()> {
         if self.target.exists() {
             // Empty (checked at creation): remove it so the rename can take its place.
-            fs::remove_dir(&self.target).map_err(|e| {
-                CliError::failed(format!("cannot replace {}: {e}", self.target.display()))
-            })?;
+            fs::remove_dir(&self.target)
+                .map_err(|e| CliError::failed(format!("cannot replace {}: {e}", self.target.display())))?;
         }
         fs::rename(&self.staging, &self.target).map_err(|e| {
-            CliError::failed(format!(
-                "cannot move output into {}: {e}",
-                self.target.display()
-            ))
+            CliError::failed(format!("cannot move output into {}: {e}", self.target.display()))
         })?;
         self.committed = true;
         Ok(())

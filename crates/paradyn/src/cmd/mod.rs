@@ -1,4 +1,6 @@
 //! One module per subcommand.
+pub mod batch;
+pub mod design;
 pub mod fit;
 pub mod simulate;
 
@@ -11,6 +13,8 @@ use crate::error::Result;
 pub fn run(args: Args) -> Result<ExitCode> {
     match args.command {
         Command::Simulate(c) => simulate::run(&c),
+        Command::Design(c) => design::run(&c),
+        Command::Batch(c) => batch::run(&c),
         Command::Fit(c) => fit::run(&c),
     }
 }

@@ -1,15 +1,223 @@
-//! `paradyn simulate` (being built).
+//! `paradyn simulate`: fly one scenario, print the summary, optionally write the trajectory.
+use std::fmt::Write as _;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::error::{CliError, Result};
+use paradyn_sim::summary::{Flight, Summary, Trajectory};
+use paradyn_sim::units::Dimension;
+use paradyn_sim::{fly, FlyOptions, Param};
 
-/// Fly one scenario.
+use crate::error::{CliError, Result};
+use crate::output::{self, Format, OutDir};
+use crate::scenario_file::{cli_quantity, in_file, load};
+
+/// Fly one scenario from release to impact.
 #[derive(Debug, clap::Args)]
 pub struct SimulateCommand {
-    /// The scenario JSON.
-    pub config: std::path::PathBuf,
+    /// The scenario (JSON).
+    pub config: PathBuf,
+    /// Override the release altitude above ground, e.g. "400 m" or "1500 ft".
+    #[arg(long)]
+    pub altitude: Option<String>,
+    /// Override a scenario value by dotted path, e.g. --set "parachutes.drag.area=50 m2".
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+    /// Write summary.json and trajectory.csv into this new or empty directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Output on stdout.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
 }
 
-pub fn run(_c: &SimulateCommand) -> Result<ExitCode> {
-    Err(CliError::failed("simulate: not yet built"))
+pub fn run(c: &SimulateCommand) -> Result<ExitCode> {
+    let mut sc = load(&c.config, &c.set)?;
+    if let Some(a) = &c.altitude {
+        let h = cli_quantity("--altitude", a, Dimension::Length)?;
+        sc.model
+            .set(Param::ReleaseAltitude, h)
+            .map_err(|e| CliError::input(format!("--altitude: {e}")))?;
+    }
+    let out = match &c.out {
+        Some(dir) => Some(OutDir::create(dir)?),
+        None => None,
+    };
+    let flight = fly(
+        &sc.model,
+        FlyOptions {
+            trajectory: out.is_some(),
+        },
+    )
+    .map_err(|e| in_file(&sc.path, e))?;
+    let json = serde_json::to_string_pretty(&flight.summary).map_err(|e| CliError::failed(e.to_string()))?;
+    if let Some(out) = out {
+        out.write("summary.json", format!("{json}\n").as_bytes())?;
+        out.write("trajectory.csv", trajectory_csv(&flight)?.as_bytes())?;
+        out.commit()?;
+    }
+    match c.format {
+        Format::Json => output::print(&format!("{json}\n"))?,
+        Format::Text => output::print(&text_summary(&flight.summary))?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The trajectory as CSV with units in the header.
+pub fn trajectory_csv(flight: &Flight) -> Result<String> {
+    let Some(Trajectory {
+        parachute_names,
+        rows,
+    }) = &flight.trajectory
+    else {
+        return Err(CliError::failed("no trajectory was recorded"));
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = vec![
+        "time_s",
+        "x_m",
+        "h_m",
+        "vx_m_s",
+        "vh_m_s",
+        "speed_m_s",
+        "air_speed_m_s",
+        "angle_deg",
+        "density_kg_m3",
+        "mass_kg",
+        "drag_area_m2",
+        "added_mass_kg",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect::<Vec<_>>();
+    for n in parachute_names {
+        header.push(format!("load_{n}_N"));
+    }
+    header.extend(["load_factor_g", "stage", "event"].map(String::from));
+    w.write_record(&header)
+        .map_err(|e| CliError::failed(e.to_string()))?;
+    for r in rows {
+        let mut rec = vec![
+            r.time,
+            r.x,
+            r.h,
+            r.vx,
+            r.vh,
+            r.speed,
+            r.air_speed,
+            r.angle_deg,
+            r.density,
+            r.mass,
+            r.drag_area,
+            r.added_mass,
+        ]
+        .into_iter()
+        .map(|v| format!("{v}"))
+        .collect::<Vec<_>>();
+        rec.extend(r.loads.iter().map(|v| format!("{v}")));
+        rec.push(format!("{}", r.load_factor));
+        rec.push(r.stage.to_string());
+        rec.push(r.event.clone().unwrap_or_default());
+        w.write_record(&rec)
+            .map_err(|e| CliError::failed(e.to_string()))?;
+    }
+    let bytes = w.into_inner().map_err(|e| CliError::failed(e.to_string()))?;
+    String::from_utf8(bytes).map_err(|e| CliError::failed(e.to_string()))
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map_or_else(|| "—".to_string(), |x| format!("{x:.prec$}"))
+}
+
+/// The human-readable summary.
+pub fn text_summary(s: &Summary) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "{} — release at {:.1} m above ground",
+        s.name, s.release_altitude
+    );
+    let _ = writeln!(o, "\nEvents");
+    let _ = writeln!(
+        o,
+        "  {:<14} {:>9} {:>10} {:>10}",
+        "event", "time s", "height m", "speed m/s"
+    );
+    for e in &s.events {
+        if e.fired {
+            let _ = writeln!(
+                o,
+                "  {:<14} {:>9} {:>10} {:>10}",
+                e.name,
+                opt(e.time, 3),
+                opt(e.altitude, 1),
+                opt(e.velocity, 2)
+            );
+        } else {
+            let _ = writeln!(
+                o,
+                "  {:<14} never fired: {}",
+                e.name,
+                e.not_fired_because.clone().unwrap_or_default()
+            );
+        }
+    }
+    let _ = writeln!(o, "\nParachutes");
+    let _ = writeln!(
+        o,
+        "  {:<10} {:>11} {:>9} {:>11} {:>9} {:>12} {:>9} {:>8}",
+        "parachute", "fill start s", "height m", "V0 m/s", "t_f s", "peak load N", "at s", "g"
+    );
+    for p in &s.parachutes {
+        let _ = writeln!(
+            o,
+            "  {:<10} {:>11} {:>9} {:>11} {:>9} {:>12} {:>9} {:>8}",
+            p.name,
+            opt(p.fill_start_time, 3),
+            opt(p.fill_start_altitude, 1),
+            opt(p.fill_start_velocity, 2),
+            opt(p.fill_time, 4),
+            opt(p.peak_load, 0),
+            opt(p.peak_load_time, 3),
+            opt(p.peak_load_g, 2)
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\nStages (terminal velocity with the deployed canopies fully open)"
+    );
+    for st in &s.stages {
+        let _ = writeln!(
+            o,
+            "  {} {:>7.3}–{:<7.3} s  {:<45} V_t {:.2} m/s at ground, {:.2} m/s at {:.0} m",
+            st.index + 1,
+            st.start_time,
+            st.end_time,
+            st.configuration,
+            st.terminal_velocity,
+            st.terminal_velocity_at_start,
+            st.start_altitude
+        );
+    }
+    let i = &s.impact;
+    let _ = writeln!(o, "\nImpact");
+    let _ = writeln!(
+        o,
+        "  time {:.3} s, speed {:.3} m/s (vertical {:.3} m/s, horizontal {:.3} m/s), range {:.1} m",
+        i.time, i.velocity, i.descent_rate, i.horizontal_velocity, i.range
+    );
+    let _ = writeln!(o, "\nPeaks");
+    let _ = writeln!(
+        o,
+        "  load factor {:.2} g at {:.3} s; jerk {:.0} m/s³ at {:.3} s",
+        s.peak_load_factor, s.peak_load_factor_time, s.peak_jerk, s.peak_jerk_time
+    );
+    let _ = writeln!(
+        o,
+        "\nSolver: {} steps ({} rejected), {} right-hand-side evaluations, {} pieces, rtol {:e}",
+        s.solver.steps, s.solver.rejected_steps, s.solver.rhs_evaluations, s.solver.segments, s.solver.rtol
+    );
+    for n in &s.notes {
+        let _ = writeln!(o, "Note: {n}");
+    }
+    o
 }

@@ -1,0 +1,1 @@
+//! Design-review reports (being built).

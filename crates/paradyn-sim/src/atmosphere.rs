@@ -1,0 +1,210 @@
+//! Air density: the 1976 standard atmosphere (troposphere and the isothermal layer to 20 km)
+//! with a ground elevation and a temperature offset, or a constant density.
+use crate::error::{Error, Result};
+use crate::model::{Param, G};
+
+/// Sea-level standard temperature (K).
+pub const T0: f64 = 288.15;
+/// Sea-level standard pressure (Pa).
+pub const P0: f64 = 101_325.0;
+/// Tropospheric lapse rate (K/m).
+pub const LAPSE: f64 = 0.0065;
+/// Specific gas constant of air (J/(kg K)).
+pub const R_AIR: f64 = 287.052_87;
+/// Tropopause altitude (m above sea level).
+pub const Z_TROPOPAUSE: f64 = 11_000.0;
+/// Top of the modelled atmosphere (m above sea level).
+pub const Z_TOP: f64 = 20_000.0;
+
+/// The atmosphere model.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Atmosphere {
+    /// ISA 1976; `z = h + ground_elevation`; `ρ = p_std(z) / (R (T_std(z) + ΔT))`.
+    Isa {
+        /// Ground elevation above sea level (m).
+        ground_elevation: f64,
+        /// Temperature offset ΔT (K).
+        temperature_offset: f64,
+        /// Pressure exponent g/(R L), cached.
+        expo: f64,
+        /// Pressure at the tropopause, cached (Pa).
+        p11: f64,
+    },
+    /// The same density everywhere (kg/m³).
+    Constant { density: f64 },
+}
+
+impl Atmosphere {
+    /// The ISA with a ground elevation (m) and a temperature offset (K).
+    pub fn isa(ground_elevation: f64, temperature_offset: f64) -> Self {
+        let expo = G / (R_AIR * LAPSE);
+        let p11 = P0 * ((T0 - LAPSE * Z_TROPOPAUSE) / T0).powf(expo);
+        Self::Isa {
+            ground_elevation,
+            temperature_offset,
+            expo,
+            p11,
+        }
+    }
+
+    /// Density (kg/m³) and its height derivative dρ/dh (kg/m⁴) at height `h` above ground.
+    /// `None` above the model's top.
+    #[inline]
+    pub fn density(&self, h: f64) -> Option<(f64, f64)> {
+        match *self {
+            Self::Constant { density } => Some((density, 0.0)),
+            Self::Isa {
+                ground_elevation,
+                temperature_offset,
+                expo,
+                p11,
+            } => {
+                let z = h + ground_elevation;
+                if z <= Z_TROPOPAUSE {
+                    let t_std = T0 - LAPSE * z;
+                    let p = P0 * (t_std / T0).powf(expo);
+                    let t = t_std + temperature_offset;
+                    let rho = p / (R_AIR * t);
+                    // dp/dz = −g p/(R T_std) (standard pressure law); dT/dz = −L.
+                    let drho = rho * (-G / (R_AIR * t_std) + LAPSE / t);
+                    Some((rho, drho))
+                } else if z <= Z_TOP {
+                    let t_std = T0 - LAPSE * Z_TROPOPAUSE;
+                    let p = p11 * (-G * (z - Z_TROPOPAUSE) / (R_AIR * t_std)).exp();
+                    let rho = p / (R_AIR * (t_std + temperature_offset));
+                    Some((rho, -rho * G / (R_AIR * t_std)))
+                } else {
+                    None
+                }
+            }
+        }
+    }
+
+    /// Heights above ground where the density law changes form (the tropopause).
+    pub fn kinks(&self) -> Vec<f64> {
+        match *self {
+            Self::Isa { ground_elevation, .. } => vec![Z_TROPOPAUSE - ground_elevation],
+            Self::Constant { .. } => vec![],
+        }
+    }
+
+    /// Elevation of the ground above sea level (m).
+    pub fn ground_elevation(&self) -> f64 {
+        match *self {
+            Self::Isa { ground_elevation, .. } => ground_elevation,
+            Self::Constant { .. } => 0.0,
+        }
+    }
+
+    pub(crate) fn check(&self, release_height: f64) -> Result<()> {
+        match *self {
+            Self::Constant { density } => {
+                if density > 0.0 {
+                    Ok(())
+                } else {
+                    Err(Error::invalid(
+                        "atmosphere.density",
+                        format!("the density must be positive, found {density}"),
+                    ))
+                }
+            }
+            Self::Isa {
+                ground_elevation,
+                temperature_offset,
+                ..
+            } => {
+                if !(-500.0..=Z_TOP).contains(&ground_elevation) {
+                    return Err(Error::invalid(
+                        "atmosphere.ground_elevation",
+                        format!("must lie between -500 m and 20 km, found {ground_elevation} m"),
+                    ));
+                }
+                if !(-100.0..=100.0).contains(&temperature_offset) {
+                    return Err(Error::invalid(
+                        "atmosphere.temperature_offset",
+                        format!("must lie within ±100 K, found {temperature_offset} K"),
+                    ));
+                }
+                if release_height + ground_elevation > Z_TOP {
+                    return Err(Error::invalid(
+                        "release.altitude",
+                        format!(
+                            "release at {} m above sea level is above the ISA model's top (20 km)",
+                            release_height + ground_elevation
+                        ),
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    pub(crate) fn get(&self, p: Param) -> f64 {
+        match (p, self) {
+            (Param::GroundElevation, Self::Isa { ground_elevation, .. }) => *ground_elevation,
+            (
+                Param::TemperatureOffset,
+                Self::Isa {
+                    temperature_offset, ..
+                },
+            ) => *temperature_offset,
+            (Param::Density, Self::Constant { density }) => *density,
+            _ => f64::NAN,
+        }
+    }
+
+    pub(crate) fn put(&mut self, p: Param, v: f64) {
+        match (p, self) {
+            (Param::GroundElevation, Self::Isa { ground_elevation, .. }) => *ground_elevation = v,
+            (
+                Param::TemperatureOffset,
+                Self::Isa {
+                    temperature_offset, ..
+                },
+            ) => *temperature_offset = v,
+            (Param::Density, Self::Constant { density }) => *density = v,
+            _ => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn isa_table_values() {
+        // Standard atmosphere tables: ρ(0) = 1.225 kg/m³, ρ(1000 m) = 1.1117, ρ(11 km) = 0.36392,
+        // ρ(20 km) = 0.088035.
+        let a = Atmosphere::isa(0.0, 0.0);
+        let rho = |h: f64| a.density(h).unwrap().0;
+        assert!((rho(0.0) - 1.2250).abs() < 1e-4);
+        assert!((rho(1000.0) - 1.1117).abs() < 1e-4);
+        assert!((rho(11_000.0) - 0.36392).abs() < 1e-4);
+        assert!((rho(20_000.0) - 0.088_035).abs() < 1e-5);
+        assert!(a.density(20_001.0).is_none());
+    }
+
+    #[test]
+    fn ground_elevation_and_offset() {
+        let a = Atmosphere::isa(1200.0, 15.0);
+        let (rho, _) = a.density(0.0).unwrap();
+        let t_std = T0 - LAPSE * 1200.0;
+        let p = P0 * (t_std / T0).powf(G / (R_AIR * LAPSE));
+        assert!((rho - p / (R_AIR * (t_std + 15.0))).abs() < 1e-14);
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference() {
+        let a = Atmosphere::isa(300.0, -10.0);
+        for &h in &[0.0, 500.0, 5000.0, 12_000.0, 15_000.0] {
+            let d = 1e-3;
+            let fd = (a.density(h + d).unwrap().0 - a.density(h - d).unwrap().0) / (2.0 * d);
+            let an = a.density(h).unwrap().1;
+            assert!(
+                (fd - an).abs() < 1e-9 * a.density(h).unwrap().0.max(1.0),
+                "h={h}: {fd} vs {an}"
+            );
+        }
+    }
+}

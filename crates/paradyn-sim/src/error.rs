@@ -1,0 +1,56 @@
+//! The simulator crate's one error enum: invalid scenarios and failed flights.
+use crate::ode::OdeError;
+
+/// Everything paradyn-sim can fail with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// The scenario text is not JSON.
+    #[error("invalid JSON at line {line}, column {column}: {message}")]
+    Syntax {
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// A field of the scenario (or an override) is invalid. `path` is like `parachutes[1].filling.b`.
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+    /// The integrator failed.
+    #[error("integration failed: {0}")]
+    Ode(#[from] OdeError),
+    /// The flight did not reach the ground within the simulated-time limit.
+    #[error("no impact within the time limit of {limit} s (still {height:.3} m above ground; raise solver.max_time)")]
+    TimeLimit { limit: f64, height: f64 },
+    /// Too many integration steps.
+    #[error("step limit of {limit} reached at t = {time} s (raise solver.max_steps)")]
+    StepLimit { limit: usize, time: f64 },
+    /// A deployment of a parachute that had already left the store.
+    #[error("at t = {time} s event {event:?} deploys parachute {parachute:?}, which was released at t = {released} s")]
+    DeployDetached {
+        time: f64,
+        event: String,
+        parachute: String,
+        released: f64,
+    },
+    /// Filling cannot start without airflow (t_f = C√S/V0 is infinite).
+    #[error("parachute {parachute:?} starts filling at t = {time} s at zero airspeed: the filling time C·√S/V0 is undefined")]
+    ZeroAirspeed { time: f64, parachute: String },
+    /// The store left the range of the atmosphere model.
+    #[error("at t = {time} s the store is at {altitude:.1} m above sea level, outside the ISA model (up to 20 km)")]
+    OutOfAtmosphere { time: f64, altitude: f64 },
+}
+
+impl Error {
+    /// An error in the input (exit 2) rather than a failed computation (exit 1).
+    pub fn is_input(&self) -> bool {
+        matches!(self, Self::Syntax { .. } | Self::Invalid { .. })
+    }
+
+    pub(crate) fn invalid(path: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Invalid {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;

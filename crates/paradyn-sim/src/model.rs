@@ -1,0 +1,932 @@
+//! The validated model: every quantity in SI, every name resolved to an index, every
+//! constraint of `shared/MODEL.md` checked. The simulator only ever sees this form.
+use serde_json::Value;
+
+use crate::atmosphere::Atmosphere;
+use crate::error::{Error, Result};
+use crate::filling::FillingConstants;
+use crate::paths::{self, Key};
+use crate::scenario::{self, Scenario};
+use crate::units::{self, Dimension};
+use crate::wind::Wind;
+
+/// Standard gravity (m/s²), constant (MODEL.md).
+pub const G: f64 = 9.80665;
+
+/// Release conditions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Release {
+    /// Height above ground (m).
+    pub altitude: f64,
+    /// Inertial speed (m/s).
+    pub speed: f64,
+    /// Trajectory angle θ (rad), positive up.
+    pub angle: f64,
+}
+
+/// The store (paper Table 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Store {
+    /// Mass `m_s` (kg).
+    pub mass: f64,
+    /// Reference area `S_s` (m²).
+    pub area: f64,
+    /// Drag coefficient `Cd_s`.
+    pub cd: f64,
+}
+
+/// One parachute (paper Tables 2 and 4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parachute {
+    pub name: String,
+    /// Mass `m_i` (kg).
+    pub mass: f64,
+    /// Nominal canopy area `S_i` (m²).
+    pub area: f64,
+    /// Drag coefficient `Cd_i` of the open canopy.
+    pub cd: f64,
+    /// Added-mass coefficient `k_i` (the paper's K, k11; eq. 8).
+    pub k: f64,
+    /// Filling constants A, B, C (eqs. 13, 14).
+    pub filling: FillingConstants,
+}
+
+impl Parachute {
+    /// Fully open drag area `(CdS)_0 = Cd·S` (m²).
+    pub fn full_drag_area(&self) -> f64 {
+        self.cd * self.area
+    }
+}
+
+/// When an event fires.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Trigger {
+    /// At this time after release (s).
+    Time(f64),
+    /// This long (s) after event `event` fires.
+    After { event: usize, delay: f64 },
+    /// When the store descends to this height above ground (m), at once if already below.
+    HeightBelow(f64),
+}
+
+/// What an event does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// Deploy parachute `parachute`; it starts filling `line_stretch_delay` s later.
+    Deploy {
+        parachute: usize,
+        line_stretch_delay: f64,
+    },
+    /// Release parachute `parachute`: it leaves at once.
+    Release { parachute: usize },
+    /// A step force `force` (N) for `duration` (s) at `angle` (rad) from the body axis.
+    Impulse { force: f64, duration: f64, angle: f64 },
+}
+
+/// A named event of the sequence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    pub name: String,
+    pub trigger: Trigger,
+    pub actions: Vec<Action>,
+}
+
+/// Integrator settings and limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolverConfig {
+    pub rtol: f64,
+    pub atol: f64,
+    /// Largest step (s).
+    pub max_step: f64,
+    /// Simulated-time limit (s): no impact by then is an error.
+    pub max_time: f64,
+    /// Accepted-step limit over the flight.
+    pub max_steps: usize,
+    /// Interval of the trajectory output (s).
+    pub output_interval: f64,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        Self {
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
+            max_step: 10.0,
+            max_time: 7200.0,
+            max_steps: 1_000_000,
+            output_interval: 0.05,
+        }
+    }
+}
+
+/// Default relative tolerance of the integrator.
+pub const DEFAULT_RTOL: f64 = 1e-9;
+/// Default absolute tolerance of the integrator (m, m/s).
+pub const DEFAULT_ATOL: f64 = 1e-9;
+
+/// The validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    pub name: String,
+    pub release: Release,
+    pub atmosphere: Atmosphere,
+    pub wind: Wind,
+    pub store: Store,
+    pub parachutes: Vec<Parachute>,
+    pub events: Vec<Event>,
+    /// Keep the `ṁ_a·Va` term of eq. (5) (false: the paper's eq. 10).
+    pub added_mass_rate_term: bool,
+    pub solver: SolverConfig,
+}
+
+/// A numeric parameter of a model, addressed by the same dotted paths as `--set`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Param {
+    ReleaseAltitude,
+    ReleaseVelocity,
+    ReleaseAngle,
+    StoreMass,
+    StoreArea,
+    StoreCd,
+    ChuteMass(usize),
+    ChuteArea(usize),
+    ChuteCd(usize),
+    ChuteK(usize),
+    ChuteA(usize),
+    ChuteB(usize),
+    ChuteC(usize),
+    EventTime(usize),
+    EventDelay(usize),
+    EventHeight(usize),
+    LineStretchDelay(usize, usize),
+    ImpulseForce(usize, usize),
+    ImpulseDuration(usize, usize),
+    ImpulseAngle(usize, usize),
+    GroundElevation,
+    TemperatureOffset,
+    Density,
+    /// Multiplies every wind speed of the profile (1 as written).
+    WindScale,
+}
+
+impl Param {
+    /// The dimension the parameter's values carry.
+    pub fn dimension(self) -> Dimension {
+        use Param::*;
+        match self {
+            ReleaseAltitude | EventHeight(_) | GroundElevation => Dimension::Length,
+            ReleaseVelocity => Dimension::Velocity,
+            ReleaseAngle | ImpulseAngle(..) => Dimension::Angle,
+            StoreMass | ChuteMass(_) => Dimension::Mass,
+            StoreArea | ChuteArea(_) => Dimension::Area,
+            StoreCd | ChuteCd(_) | ChuteK(_) | ChuteA(_) | ChuteB(_) | ChuteC(_) | WindScale => {
+                Dimension::Dimensionless
+            }
+            EventTime(_) | EventDelay(_) | LineStretchDelay(..) | ImpulseDuration(..) => Dimension::Time,
+            ImpulseForce(..) => Dimension::Force,
+            TemperatureOffset => Dimension::Temperature,
+            Density => Dimension::Density,
+        }
+    }
+}
+
+/// Read a quantity of `dim` at `path`.
+fn q(v: &Value, dim: Dimension, path: &str) -> Result<f64> {
+    units::parse_value(v, dim).map_err(|e| Error::invalid(path, e.to_string()))
+}
+
+fn opt_q(v: &Option<Value>, dim: Dimension, path: &str, default: f64) -> Result<f64> {
+    match v {
+        Some(v) => q(v, dim, path),
+        None => Ok(default),
+    }
+}
+
+fn positive(x: f64, path: &str, what: &str) -> Result<()> {
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            path,
+            format!("{what} must be positive, found {x}"),
+        ))
+    }
+}
+
+fn non_negative(x: f64, path: &str, what: &str) -> Result<()> {
+    if x >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            path,
+            format!("{what} must not be negative, found {x}"),
+        ))
+    }
+}
+
+impl Model {
+    /// Parse scenario text and validate it.
+    pub fn from_json_str(text: &str) -> Result<Self> {
+        let v = scenario::parse_json(text)?;
+        Self::from_value(&v)
+    }
+
+    /// Validate a scenario given as a JSON value.
+    pub fn from_value(v: &Value) -> Result<Self> {
+        let raw = scenario::from_value(v)?;
+        Self::from_scenario(&raw)
+    }
+
+    /// Validate the raw scenario tree.
+    pub fn from_scenario(s: &Scenario) -> Result<Self> {
+        let release = Release {
+            altitude: q(&s.release.altitude, Dimension::Length, "release.altitude")?,
+            speed: q(&s.release.velocity, Dimension::Velocity, "release.velocity")?,
+            angle: opt_q(&s.release.angle, Dimension::Angle, "release.angle", 0.0)?,
+        };
+        let atmosphere = match &s.atmosphere {
+            None => Atmosphere::isa(0.0, 0.0),
+            Some(a) => match a.model.as_str() {
+                "isa" => {
+                    if a.density.is_some() {
+                        return Err(Error::invalid(
+                            "atmosphere.density",
+                            "only the \"constant\" model takes a density (the ISA computes it)",
+                        ));
+                    }
+                    Atmosphere::isa(
+                        opt_q(
+                            &a.ground_elevation,
+                            Dimension::Length,
+                            "atmosphere.ground_elevation",
+                            0.0,
+                        )?,
+                        opt_q(
+                            &a.temperature_offset,
+                            Dimension::Temperature,
+                            "atmosphere.temperature_offset",
+                            0.0,
+                        )?,
+                    )
+                }
+                "constant" => {
+                    for (f, name) in [
+                        (&a.ground_elevation, "ground_elevation"),
+                        (&a.temperature_offset, "temperature_offset"),
+                    ] {
+                        if f.is_some() {
+                            return Err(Error::invalid(
+                                format!("atmosphere.{name}"),
+                                "the \"constant\" model takes only a density",
+                            ));
+                        }
+                    }
+                    let Some(d) = &a.density else {
+                        return Err(Error::invalid(
+                            "atmosphere.density",
+                            "the \"constant\" model needs a density, e.g. \"1.225 kg/m3\"",
+                        ));
+                    };
+                    Atmosphere::Constant {
+                        density: q(d, Dimension::Density, "atmosphere.density")?,
+                    }
+                }
+                other => {
+                    return Err(Error::invalid(
+                        "atmosphere.model",
+                        format!("unknown model {other:?}: expected \"isa\" or \"constant\""),
+                    ))
+                }
+            },
+        };
+        let mut wind_points = Vec::new();
+        if let Some(w) = &s.wind {
+            for (i, p) in w.iter().enumerate() {
+                wind_points.push((
+                    q(&p.height, Dimension::Length, &format!("wind[{i}].height"))?,
+                    q(&p.speed, Dimension::Velocity, &format!("wind[{i}].speed"))?,
+                ));
+            }
+        }
+        let store = Store {
+            mass: q(&s.store.mass, Dimension::Mass, "store.mass")?,
+            area: q(&s.store.area, Dimension::Area, "store.area")?,
+            cd: q(&s.store.cd, Dimension::Dimensionless, "store.cd")?,
+        };
+        let mut parachutes: Vec<Parachute> = Vec::new();
+        for (i, p) in s.parachutes.iter().enumerate() {
+            let path = format!("parachutes[{i}]");
+            if p.name.trim().is_empty() {
+                return Err(Error::invalid(
+                    format!("{path}.name"),
+                    "a parachute needs a non-empty name",
+                ));
+            }
+            if let Some(j) = parachutes.iter().position(|c| c.name == p.name) {
+                return Err(Error::invalid(
+                    format!("{path}.name"),
+                    format!("duplicate parachute name {:?} (also parachutes[{j}])", p.name),
+                ));
+            }
+            parachutes.push(Parachute {
+                name: p.name.clone(),
+                mass: q(&p.mass, Dimension::Mass, &format!("{path}.mass"))?,
+                area: q(&p.area, Dimension::Area, &format!("{path}.area"))?,
+                cd: q(&p.cd, Dimension::Dimensionless, &format!("{path}.cd"))?,
+                k: q(
+                    &p.added_mass_coefficient,
+                    Dimension::Dimensionless,
+                    &format!("{path}.added_mass_coefficient"),
+                )?,
+                filling: FillingConstants {
+                    a: q(
+                        &p.filling.a,
+                        Dimension::Dimensionless,
+                        &format!("{path}.filling.a"),
+                    )?,
+                    b: q(
+                        &p.filling.b,
+                        Dimension::Dimensionless,
+                        &format!("{path}.filling.b"),
+                    )?,
+                    c: q(
+                        &p.filling.c,
+                        Dimension::Dimensionless,
+                        &format!("{path}.filling.c"),
+                    )?,
+                },
+            });
+        }
+        let events = build_events(s, &parachutes)?;
+        let added_mass_rate_term = s
+            .model
+            .as_ref()
+            .and_then(|m| m.added_mass_rate_term)
+            .unwrap_or(true);
+        let mut solver = SolverConfig::default();
+        if let Some(sv) = &s.solver {
+            if let Some(r) = sv.rtol {
+                solver.rtol = r;
+            }
+            if let Some(a) = sv.atol {
+                solver.atol = a;
+            }
+            solver.max_step = opt_q(&sv.max_step, Dimension::Time, "solver.max_step", solver.max_step)?;
+            solver.max_time = opt_q(&sv.max_time, Dimension::Time, "solver.max_time", solver.max_time)?;
+            solver.output_interval = opt_q(
+                &sv.output_interval,
+                Dimension::Time,
+                "solver.output_interval",
+                solver.output_interval,
+            )?;
+            if let Some(n) = sv.max_steps {
+                solver.max_steps = usize::try_from(n).unwrap_or(usize::MAX);
+            }
+        }
+        let model = Model {
+            name: s.name.clone().unwrap_or_else(|| "unnamed scenario".into()),
+            release,
+            atmosphere,
+            wind: Wind::new(wind_points, 1.0),
+            store,
+            parachutes,
+            events,
+            added_mass_rate_term,
+            solver,
+        };
+        model.check()?;
+        Ok(model)
+    }
+
+    /// Check every numeric constraint (used after construction and after [`Model::set`]).
+    pub fn check(&self) -> Result<()> {
+        let r = &self.release;
+        positive(r.altitude, "release.altitude", "the release height above ground")?;
+        non_negative(r.speed, "release.velocity", "the release speed")?;
+        if r.angle.abs() > std::f64::consts::FRAC_PI_2 + 1e-12 {
+            return Err(Error::invalid(
+                "release.angle",
+                "the trajectory angle must lie in [-90 deg, 90 deg]",
+            ));
+        }
+        self.atmosphere.check(r.altitude)?;
+        self.wind.check()?;
+        positive(self.store.mass, "store.mass", "the store mass")?;
+        positive(self.store.area, "store.area", "the store reference area")?;
+        positive(self.store.cd, "store.cd", "the store drag coefficient")?;
+        for (i, p) in self.parachutes.iter().enumerate() {
+            let path = format!("parachutes[{i}]");
+            positive(p.mass, &format!("{path}.mass"), "the parachute mass")?;
+            positive(p.area, &format!("{path}.area"), "the canopy area")?;
+            positive(p.cd, &format!("{path}.cd"), "the drag coefficient")?;
+            non_negative(
+                p.k,
+                &format!("{path}.added_mass_coefficient"),
+                "the added-mass coefficient",
+            )?;
+            let f = &p.filling;
+            if f.b < 1.0 {
+                return Err(Error::invalid(
+                    format!("{path}.filling.b"),
+                    format!(
+                        "B must be at least 1 (S* must start flat or linear), found {}",
+                        f.b
+                    ),
+                ));
+            }
+            positive(f.c, &format!("{path}.filling.c"), "the filling time constant C")?;
+            // S*(τ) must not shrink during filling: dS*/dτ = A·B·τ^(B−1) + 2(1−A)·τ ≥ 0 on (0,1).
+            if !filling_is_monotone(f.a, f.b) {
+                return Err(Error::invalid(
+                    format!("{path}.filling.a"),
+                    format!(
+                        "with A = {} and B = {} the drag area would shrink or go negative during filling",
+                        f.a, f.b
+                    ),
+                ));
+            }
+        }
+        for (e, ev) in self.events.iter().enumerate() {
+            let path = format!("sequence[{e}]");
+            match ev.trigger {
+                Trigger::Time(t) => non_negative(t, &format!("{path}.trigger.time"), "the trigger time")?,
+                Trigger::After { delay, .. } => {
+                    non_negative(delay, &format!("{path}.trigger.delay"), "the delay")?
+                }
+                Trigger::HeightBelow(h) => {
+                    positive(h, &format!("{path}.trigger.height_below"), "the trigger height")?
+                }
+            }
+            for (a, act) in ev.actions.iter().enumerate() {
+                let ap = format!("{path}.actions[{a}]");
+                match *act {
+                    Action::Deploy {
+                        line_stretch_delay, ..
+                    } => non_negative(
+                        line_stretch_delay,
+                        &format!("{ap}.line_stretch_delay"),
+                        "the line-stretch delay",
+                    )?,
+                    Action::Release { .. } => {}
+                    Action::Impulse {
+                        force,
+                        duration,
+                        angle,
+                    } => {
+                        non_negative(force, &format!("{ap}.impulse.force"), "the impulse force")?;
+                        positive(
+                            duration,
+                            &format!("{ap}.impulse.duration"),
+                            "the impulse duration",
+                        )?;
+                        if !angle.is_finite() {
+                            return Err(Error::invalid(format!("{ap}.impulse.angle"), "not finite"));
+                        }
+                    }
+                }
+            }
+        }
+        let s = &self.solver;
+        if !(s.rtol > 0.0 && s.rtol < 1.0 && s.rtol.is_finite()) {
+            return Err(Error::invalid(
+                "solver.rtol",
+                format!("must lie in (0, 1), found {}", s.rtol),
+            ));
+        }
+        if !(s.atol > 0.0 && s.atol.is_finite()) {
+            return Err(Error::invalid(
+                "solver.atol",
+                format!("must be positive, found {}", s.atol),
+            ));
+        }
+        positive(s.max_step, "solver.max_step", "the largest step")?;
+        positive(s.max_time, "solver.max_time", "the time limit")?;
+        positive(s.output_interval, "solver.output_interval", "the output interval")?;
+        if s.max_steps == 0 {
+            return Err(Error::invalid("solver.max_steps", "must be positive"));
+        }
+        Ok(())
+    }
+
+    /// The parameter a dotted path names (`parachutes.drag.area`, `sequence.rocket.trigger.delay`).
+    /// `doc` is the scenario's JSON, used to find names; it is the same walk as `--set`.
+    pub fn param(&self, doc: &Value, path: &str) -> Result<Param> {
+        let keys = paths::resolve(doc, path)?;
+        fn f(k: &Key) -> Option<&str> {
+            match k {
+                Key::Field(s) => Some(s.as_str()),
+                Key::Index(_) => None,
+            }
+        }
+        let idx = |k: &Key| match k {
+            Key::Index(i) => Some(*i),
+            Key::Field(_) => None,
+        };
+        let segs: Vec<Option<&str>> = keys.iter().map(f).collect();
+        let bad = || {
+            Error::invalid(
+                path,
+                "is not a numeric parameter (e.g. release.altitude, store.mass, parachutes.NAME.area, \
+                 parachutes.NAME.filling.c, sequence.EVENT.trigger.time|delay|height_below, \
+                 sequence.EVENT.actions.N.line_stretch_delay, sequence.EVENT.actions.N.impulse.force, \
+                 atmosphere.ground_elevation, atmosphere.temperature_offset, atmosphere.density, wind.scale)",
+            )
+        };
+        use Param::*;
+        let p = match segs.as_slice() {
+            [Some("release"), Some("altitude")] => ReleaseAltitude,
+            [Some("release"), Some("velocity")] => ReleaseVelocity,
+            [Some("release"), Some("angle")] => ReleaseAngle,
+            [Some("store"), Some("mass")] => StoreMass,
+            [Some("store"), Some("area")] => StoreArea,
+            [Some("store"), Some("cd")] => StoreCd,
+            [Some("atmosphere"), Some("ground_elevation")] => GroundElevation,
+            [Some("atmosphere"), Some("temperature_offset")] => TemperatureOffset,
+            [Some("atmosphere"), Some("density")] => Density,
+            [Some("wind"), Some("scale")] => WindScale,
+            [Some("parachutes"), None, rest @ ..] => {
+                let i = idx(&keys[1]).ok_or_else(bad)?;
+                match rest {
+                    [Some("mass")] => ChuteMass(i),
+                    [Some("area")] => ChuteArea(i),
+                    [Some("cd")] => ChuteCd(i),
+                    [Some("added_mass_coefficient")] => ChuteK(i),
+                    [Some("filling"), Some("a")] => ChuteA(i),
+                    [Some("filling"), Some("b")] => ChuteB(i),
+                    [Some("filling"), Some("c")] => ChuteC(i),
+                    _ => return Err(bad()),
+                }
+            }
+            [Some("sequence"), None, rest @ ..] => {
+                let e = idx(&keys[1]).ok_or_else(bad)?;
+                let ev = self.events.get(e).ok_or_else(bad)?;
+                match rest {
+                    [Some("trigger"), Some(kind)] => match (kind, &ev.trigger) {
+                        (&"time", Trigger::Time(_)) => EventTime(e),
+                        (&"delay", Trigger::After { .. }) => EventDelay(e),
+                        (&"height_below", Trigger::HeightBelow(_)) => EventHeight(e),
+                        _ => {
+                            return Err(Error::invalid(
+                                path,
+                                format!("event {:?} has no {kind} trigger to vary", ev.name),
+                            ))
+                        }
+                    },
+                    [Some("actions"), None, tail @ ..] => {
+                        let a = idx(&keys[3]).ok_or_else(bad)?;
+                        match (tail, ev.actions.get(a)) {
+                            ([Some("line_stretch_delay")], Some(Action::Deploy { .. })) => {
+                                LineStretchDelay(e, a)
+                            }
+                            ([Some("impulse"), Some("force")], Some(Action::Impulse { .. })) => {
+                                ImpulseForce(e, a)
+                            }
+                            ([Some("impulse"), Some("duration")], Some(Action::Impulse { .. })) => {
+                                ImpulseDuration(e, a)
+                            }
+                            ([Some("impulse"), Some("angle")], Some(Action::Impulse { .. })) => {
+                                ImpulseAngle(e, a)
+                            }
+                            _ => return Err(bad()),
+                        }
+                    }
+                    _ => return Err(bad()),
+                }
+            }
+            _ => return Err(bad()),
+        };
+        match p {
+            GroundElevation | TemperatureOffset if !matches!(self.atmosphere, Atmosphere::Isa { .. }) => {
+                Err(Error::invalid(path, "the scenario's atmosphere is not the ISA"))
+            }
+            Density if !matches!(self.atmosphere, Atmosphere::Constant { .. }) => Err(Error::invalid(
+                path,
+                "the scenario's atmosphere is not \"constant\"",
+            )),
+            _ => Ok(p),
+        }
+    }
+
+    /// Current value of a parameter (SI).
+    pub fn get(&self, p: Param) -> f64 {
+        use Param::*;
+        match p {
+            ReleaseAltitude => self.release.altitude,
+            ReleaseVelocity => self.release.speed,
+            ReleaseAngle => self.release.angle,
+            StoreMass => self.store.mass,
+            StoreArea => self.store.area,
+            StoreCd => self.store.cd,
+            ChuteMass(i) => self.parachutes[i].mass,
+            ChuteArea(i) => self.parachutes[i].area,
+            ChuteCd(i) => self.parachutes[i].cd,
+            ChuteK(i) => self.parachutes[i].k,
+            ChuteA(i) => self.parachutes[i].filling.a,
+            ChuteB(i) => self.parachutes[i].filling.b,
+            ChuteC(i) => self.parachutes[i].filling.c,
+            EventTime(e) | EventDelay(e) | EventHeight(e) => match self.events[e].trigger {
+                Trigger::Time(t) => t,
+                Trigger::After { delay, .. } => delay,
+                Trigger::HeightBelow(h) => h,
+            },
+            LineStretchDelay(e, a) | ImpulseForce(e, a) | ImpulseDuration(e, a) | ImpulseAngle(e, a) => {
+                match (p, &self.events[e].actions[a]) {
+                    (
+                        LineStretchDelay(..),
+                        Action::Deploy {
+                            line_stretch_delay, ..
+                        },
+                    ) => *line_stretch_delay,
+                    (ImpulseForce(..), Action::Impulse { force, .. }) => *force,
+                    (ImpulseDuration(..), Action::Impulse { duration, .. }) => *duration,
+                    (ImpulseAngle(..), Action::Impulse { angle, .. }) => *angle,
+                    _ => f64::NAN,
+                }
+            }
+            GroundElevation | TemperatureOffset | Density => self.atmosphere.get(p),
+            WindScale => self.wind.scale,
+        }
+    }
+
+    /// Set a parameter (SI) and re-check the model; on error the model is unchanged.
+    pub fn set(&mut self, p: Param, value: f64) -> Result<()> {
+        if !value.is_finite() {
+            return Err(Error::invalid(
+                format!("{p:?}"),
+                format!("value {value} is not finite"),
+            ));
+        }
+        let old = self.get(p);
+        self.put(p, value);
+        if let Err(e) = self.check() {
+            self.put(p, old);
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    fn put(&mut self, p: Param, v: f64) {
+        use Param::*;
+        match p {
+            ReleaseAltitude => self.release.altitude = v,
+            ReleaseVelocity => self.release.speed = v,
+            ReleaseAngle => self.release.angle = v,
+            StoreMass => self.store.mass = v,
+            StoreArea => self.store.area = v,
+            StoreCd => self.store.cd = v,
+            ChuteMass(i) => self.parachutes[i].mass = v,
+            ChuteArea(i) => self.parachutes[i].area = v,
+            ChuteCd(i) => self.parachutes[i].cd = v,
+            ChuteK(i) => self.parachutes[i].k = v,
+            ChuteA(i) => self.parachutes[i].filling.a = v,
+            ChuteB(i) => self.parachutes[i].filling.b = v,
+            ChuteC(i) => self.parachutes[i].filling.c = v,
+            EventTime(e) | EventDelay(e) | EventHeight(e) => match &mut self.events[e].trigger {
+                Trigger::Time(t) => *t = v,
+                Trigger::After { delay, .. } => *delay = v,
+                Trigger::HeightBelow(h) => *h = v,
+            },
+            LineStretchDelay(e, a) | ImpulseForce(e, a) | ImpulseDuration(e, a) | ImpulseAngle(e, a) => {
+                match (p, &mut self.events[e].actions[a]) {
+                    (
+                        LineStretchDelay(..),
+                        Action::Deploy {
+                            line_stretch_delay, ..
+                        },
+                    ) => *line_stretch_delay = v,
+                    (ImpulseForce(..), Action::Impulse { force, .. }) => *force = v,
+                    (ImpulseDuration(..), Action::Impulse { duration, .. }) => *duration = v,
+                    (ImpulseAngle(..), Action::Impulse { angle, .. }) => *angle = v,
+                    _ => {}
+                }
+            }
+            GroundElevation | TemperatureOffset | Density => self.atmosphere.put(p, v),
+            WindScale => self.wind.scale = v,
+        }
+    }
+
+    /// Index of the parachute named `name`.
+    pub fn parachute_index(&self, name: &str) -> Option<usize> {
+        self.parachutes.iter().position(|p| p.name == name)
+    }
+
+    /// Index of the event named `name`.
+    pub fn event_index(&self, name: &str) -> Option<usize> {
+        self.events.iter().position(|e| e.name == name)
+    }
+}
+
+/// True when `S*(τ) = Aτ^B + (1−A)τ²` never decreases on (0, 1) (so it stays in [0, 1]).
+pub fn filling_is_monotone(a: f64, b: f64) -> bool {
+    if !(a.is_finite() && b.is_finite()) {
+        return false;
+    }
+    // dS*/dτ / τ = A·B·τ^(B−2) + 2(1−A). For A ∈ [0,1] both terms are ≥ 0.
+    if (0.0..=1.0).contains(&a) {
+        return true;
+    }
+    if a < 0.0 {
+        // A·B·τ^(B−2) is most negative at τ = 1 when B ≥ 2, as τ → 0 when B < 2.
+        if b < 2.0 {
+            return false;
+        }
+        return a * b + 2.0 * (1.0 - a) >= 0.0;
+    }
+    // A > 1: 2(1−A) < 0; A·B·τ^(B−2) is smallest as τ → 0 when B > 2, at τ = 1 when B < 2.
+    if b > 2.0 {
+        false
+    } else if b == 2.0 {
+        2.0 * a + 2.0 * (1.0 - a) >= 0.0
+    } else {
+        a * b + 2.0 * (1.0 - a) >= 0.0
+    }
+}
+
+fn build_events(s: &Scenario, chutes: &[Parachute]) -> Result<Vec<Event>> {
+    let names: Vec<&str> = s.sequence.iter().map(|e| e.name.as_str()).collect();
+    for (i, e) in s.sequence.iter().enumerate() {
+        if e.name.trim().is_empty() {
+            return Err(Error::invalid(
+                format!("sequence[{i}].name"),
+                "an event needs a non-empty name",
+            ));
+        }
+        if let Some(j) = names[..i].iter().position(|n| *n == e.name) {
+            return Err(Error::invalid(
+                format!("sequence[{i}].name"),
+                format!("duplicate event name {:?} (also sequence[{j}])", e.name),
+            ));
+        }
+    }
+    let chute_index = |name: &str, path: &str| -> Result<usize> {
+        chutes.iter().position(|c| c.name == name).ok_or_else(|| {
+            let have: Vec<&str> = chutes.iter().map(|c| c.name.as_str()).collect();
+            Error::invalid(
+                path,
+                format!(
+                    "unknown parachute {name:?} (parachutes: {})",
+                    if have.is_empty() {
+                        "none".into()
+                    } else {
+                        have.join(", ")
+                    }
+                ),
+            )
+        })
+    };
+    let mut events = Vec::new();
+    let mut deployed_by: Vec<Option<(usize, usize)>> = vec![None; chutes.len()];
+    let mut released_by: Vec<Option<(usize, usize)>> = vec![None; chutes.len()];
+    for (i, e) in s.sequence.iter().enumerate() {
+        let tp = format!("sequence[{i}].trigger");
+        let t = &e.trigger;
+        let trigger = match (&t.time, &t.after, &t.delay, &t.height_below) {
+            (Some(time), None, None, None) => Trigger::Time(q(time, Dimension::Time, &format!("{tp}.time"))?),
+            (None, Some(after), delay, None) => {
+                let Some(j) = names.iter().position(|n| n == after) else {
+                    return Err(Error::invalid(
+                        format!("{tp}.after"),
+                        format!("no event named {after:?} in the sequence (events: {})", names.join(", ")),
+                    ));
+                };
+                let Some(delay) = delay else {
+                    return Err(Error::invalid(format!("{tp}.delay"), "an \"after\" trigger needs a delay, e.g. \"3 s\""));
+                };
+                Trigger::After { event: j, delay: q(delay, Dimension::Time, &format!("{tp}.delay"))? }
+            }
+            (None, None, None, Some(h)) => Trigger::HeightBelow(q(h, Dimension::Length, &format!("{tp}.height_below"))?),
+            (None, None, Some(_), None) => {
+                return Err(Error::invalid(format!("{tp}.delay"), "a delay needs \"after\": the event it follows"))
+            }
+            _ => {
+                return Err(Error::invalid(
+                    tp,
+                    "expected exactly one trigger: {\"time\": ...}, {\"after\": EVENT, \"delay\": ...} or {\"height_below\": ...}",
+                ))
+            }
+        };
+        let mut actions = Vec::new();
+        for (a, act) in e.actions.iter().enumerate() {
+            let ap = format!("sequence[{i}].actions[{a}]");
+            let action = match (&act.deploy, &act.release, &act.impulse) {
+                (Some(name), None, None) => {
+                    let c = chute_index(name, &format!("{ap}.deploy"))?;
+                    if let Some((pe, pa)) = deployed_by[c] {
+                        return Err(Error::invalid(
+                            format!("{ap}.deploy"),
+                            format!("parachute {name:?} is already deployed by sequence[{pe}].actions[{pa}]"),
+                        ));
+                    }
+                    deployed_by[c] = Some((i, a));
+                    Action::Deploy {
+                        parachute: c,
+                        line_stretch_delay: opt_q(&act.line_stretch_delay, Dimension::Time, &format!("{ap}.line_stretch_delay"), 0.0)?,
+                    }
+                }
+                (None, Some(name), None) => {
+                    let c = chute_index(name, &format!("{ap}.release"))?;
+                    if let Some((pe, pa)) = released_by[c] {
+                        return Err(Error::invalid(
+                            format!("{ap}.release"),
+                            format!("parachute {name:?} is not attached any more: sequence[{pe}].actions[{pa}] releases it"),
+                        ));
+                    }
+                    released_by[c] = Some((i, a));
+                    Action::Release { parachute: c }
+                }
+                (None, None, Some(imp)) => Action::Impulse {
+                    force: q(&imp.force, Dimension::Force, &format!("{ap}.impulse.force"))?,
+                    duration: q(&imp.duration, Dimension::Time, &format!("{ap}.impulse.duration"))?,
+                    angle: opt_q(&imp.angle, Dimension::Angle, &format!("{ap}.impulse.angle"), 0.0)?,
+                },
+                _ => {
+                    return Err(Error::invalid(
+                        ap,
+                        "expected exactly one action: {\"deploy\": NAME}, {\"release\": NAME} or {\"impulse\": {...}}",
+                    ))
+                }
+            };
+            if act.line_stretch_delay.is_some() && act.deploy.is_none() {
+                return Err(Error::invalid(
+                    format!("{ap}.line_stretch_delay"),
+                    "only a deploy action has a line-stretch delay",
+                ));
+            }
+            actions.push(action);
+        }
+        events.push(Event {
+            name: e.name.clone(),
+            trigger,
+            actions,
+        });
+    }
+    // Cycles of "after".
+    for start in 0..events.len() {
+        let mut cur = start;
+        for _ in 0..=events.len() {
+            match events[cur].trigger {
+                Trigger::After { event, .. } => {
+                    if event == start {
+                        return Err(Error::invalid(
+                            format!("sequence[{start}].trigger.after"),
+                            format!(
+                                "event {:?} waits for itself through a cycle of \"after\" triggers",
+                                events[start].name
+                            ),
+                        ));
+                    }
+                    cur = event;
+                }
+                _ => break,
+            }
+        }
+    }
+    // Order of deploy and release where both times are fixed by the sequence.
+    let fixed = fixed_times(&events);
+    for c in 0..chutes.len() {
+        if let (Some((de, da)), Some((re, ra))) = (deployed_by[c], released_by[c]) {
+            let before = match (fixed[de], fixed[re]) {
+                (Some(td), Some(tr)) => tr < td || (tr == td && (re, ra) < (de, da)),
+                _ => de == re && ra < da,
+            };
+            if before {
+                return Err(Error::invalid(
+                    format!("sequence[{de}].actions[{da}].deploy"),
+                    format!(
+                        "parachute {:?} is not attached any more when event {:?} deploys it: event {:?} releases it first",
+                        chutes[c].name, events[de].name, events[re].name
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(events)
+}
+
+/// Firing times known without flying: time triggers and `after` chains rooted in them.
+pub fn fixed_times(events: &[Event]) -> Vec<Option<f64>> {
+    let mut out = vec![None; events.len()];
+    for (i, slot) in out.iter_mut().enumerate() {
+        let mut t = 0.0;
+        let mut cur = i;
+        let mut ok = false;
+        for _ in 0..=events.len() {
+            match events[cur].trigger {
+                Trigger::Time(t0) => {
+                    t += t0;
+                    ok = true;
+                    break;
+                }
+                Trigger::After { event, delay } => {
+                    t += delay;
+                    cur = event;
+                }
+                Trigger::HeightBelow(_) => break,
+            }
+        }
+        if ok {
+            *slot = Some(t);
+        }
+    }
+    out
+}

@@ -1,0 +1,206 @@
+//! Dotted paths into a scenario: `parachutes.drag.area`, `sequence.timer1.trigger.time`.
+//!
+//! One mechanism for `simulate --set`, the designer's variables and batch sweeps. A segment
+//! applied to an array picks the element whose `"name"` equals it (or, failing that, a
+//! numeric index); applied to an object it is a key. [`resolve`] turns a dotted path into
+//! concrete keys against a scenario's JSON; [`set`] writes a value there; the numeric
+//! parameters of a validated model are found from the same keys ([`crate::model::Param`]).
+use serde_json::Value;
+
+use crate::error::{Error, Result};
+
+/// One concrete step of a resolved path.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Key {
+    Field(String),
+    Index(usize),
+}
+
+/// Render resolved keys as a field path: `parachutes[1].filling.b`.
+pub fn display(keys: &[Key]) -> String {
+    let mut s = String::new();
+    for k in keys {
+        match k {
+            Key::Field(f) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(f);
+            }
+            Key::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+/// Resolve a dotted `path` against `root`. Array elements are found by name or index;
+/// object keys need not exist yet (so an optional field can be set).
+pub fn resolve(root: &Value, path: &str) -> Result<Vec<Key>> {
+    let path = path.trim();
+    if path.is_empty() {
+        return Err(Error::invalid("(override)", "empty path"));
+    }
+    let mut keys = Vec::new();
+    let mut node = Some(root);
+    for seg in path.split('.') {
+        if seg.is_empty() {
+            return Err(Error::invalid(path, "empty segment in path (two dots?)"));
+        }
+        match node {
+            Some(Value::Array(items)) => {
+                let by_name = items
+                    .iter()
+                    .position(|it| it.get("name").and_then(Value::as_str) == Some(seg));
+                let idx = match by_name {
+                    Some(i) => i,
+                    None => match seg.parse::<usize>() {
+                        Ok(i) if i < items.len() => i,
+                        _ => {
+                            let names: Vec<&str> = items
+                                .iter()
+                                .filter_map(|it| it.get("name").and_then(Value::as_str))
+                                .collect();
+                            return Err(Error::invalid(
+                                display(&keys),
+                                format!(
+                                    "no element named {seg:?} (names here: {}; or an index below {})",
+                                    if names.is_empty() {
+                                        "none".to_string()
+                                    } else {
+                                        names.join(", ")
+                                    },
+                                    items.len()
+                                ),
+                            ));
+                        }
+                    },
+                };
+                keys.push(Key::Index(idx));
+                node = items.get(idx);
+            }
+            Some(Value::Object(map)) => {
+                keys.push(Key::Field(seg.to_string()));
+                node = map.get(seg);
+            }
+            None => {
+                // Below a key that does not exist yet: only plain keys are possible.
+                keys.push(Key::Field(seg.to_string()));
+            }
+            Some(other) => {
+                return Err(Error::invalid(
+                    display(&keys),
+                    format!(
+                        "is {}, so it has no field {seg:?}",
+                        crate::units::json_kind(other)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(keys)
+}
+
+/// Set `value` at `path` in `root`, creating missing objects on the way.
+pub fn set(root: &mut Value, path: &str, value: Value) -> Result<Vec<Key>> {
+    let keys = resolve(root, path)?;
+    let mut node = root;
+    for (i, k) in keys.iter().enumerate() {
+        let last = i + 1 == keys.len();
+        node = match k {
+            Key::Index(idx) => &mut node[*idx],
+            Key::Field(f) => {
+                if node.is_null() {
+                    *node = Value::Object(Default::default());
+                }
+                let Value::Object(map) = node else {
+                    return Err(Error::invalid(display(&keys[..i]), "is not an object"));
+                };
+                if last {
+                    map.insert(f.clone(), value);
+                    return Ok(keys);
+                }
+                map.entry(f.clone()).or_insert(Value::Null)
+            }
+        };
+        if last {
+            *node = value;
+            return Ok(keys);
+        }
+    }
+    Ok(keys)
+}
+
+/// Split `PATH=VALUE`. The value is read as JSON if it is JSON (`400`, `false`, `{..}`),
+/// otherwise as a string (`50 m2`, `constant`).
+pub fn parse_override(spec: &str) -> Result<(String, Value)> {
+    let Some((path, value)) = spec.split_once('=') else {
+        return Err(Error::invalid(
+            "--set",
+            format!("{spec:?}: expected PATH=VALUE, e.g. parachutes.drag.area=50 m2"),
+        ));
+    };
+    let path = path.trim();
+    if path.is_empty() {
+        return Err(Error::invalid(
+            "--set",
+            format!("{spec:?}: empty path before '='"),
+        ));
+    }
+    let text = value.trim();
+    let v = match serde_json::from_str::<Value>(text) {
+        Ok(v) => v,
+        Err(_) => Value::String(text.to_string()),
+    };
+    Ok((path.to_string(), v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn doc() -> Value {
+        json!({
+            "release": {"altitude": "1500 ft"},
+            "parachutes": [{"name": "pilot", "area": 1}, {"name": "drag", "area": 2}],
+            "sequence": [{"name": "timer1", "trigger": {"time": "9 s"}}]
+        })
+    }
+
+    #[test]
+    fn by_name_and_index() {
+        let d = doc();
+        assert_eq!(
+            resolve(&d, "parachutes.drag.area").unwrap(),
+            vec![
+                Key::Field("parachutes".into()),
+                Key::Index(1),
+                Key::Field("area".into())
+            ]
+        );
+        assert_eq!(
+            display(&resolve(&d, "parachutes.0.area").unwrap()),
+            "parachutes[0].area"
+        );
+        assert!(resolve(&d, "parachutes.main.area")
+            .unwrap_err()
+            .to_string()
+            .contains("pilot, drag"));
+    }
+
+    #[test]
+    fn set_values_and_create_optional_sections() {
+        let mut d = doc();
+        let (p, v) = parse_override("parachutes.drag.area=50 m2").unwrap();
+        set(&mut d, &p, v).unwrap();
+        assert_eq!(d["parachutes"][1]["area"], json!("50 m2"));
+        let (p, v) = parse_override("sequence.timer1.trigger.time=8").unwrap();
+        set(&mut d, &p, v).unwrap();
+        assert_eq!(d["sequence"][0]["trigger"]["time"], json!(8));
+        let (p, v) = parse_override("atmosphere.ground_elevation=1200 m").unwrap();
+        set(&mut d, &p, v).unwrap();
+        assert_eq!(d["atmosphere"]["ground_elevation"], json!("1200 m"));
+        assert!(set(&mut d, "release.altitude.x", json!(1)).is_err());
+        assert!(parse_override("no-equals").is_err());
+    }
+}

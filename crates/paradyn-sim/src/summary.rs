@@ -1,0 +1,170 @@
+//! What a flight reports: the summary (serialisable, SI) and the optional trajectory table.
+use serde::Serialize;
+
+use crate::ode::Stats;
+
+/// Touchdown.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Impact {
+    /// Time of ground contact after release (s).
+    pub time: f64,
+    /// Ground-relative speed |v| at touchdown (m/s).
+    pub velocity: f64,
+    /// Vertical velocity `vh` at touchdown (m/s, negative downward, the model's frame).
+    pub vertical_velocity: f64,
+    /// Rate of descent `−vh` at touchdown (m/s, positive downward).
+    pub descent_rate: f64,
+    /// Horizontal velocity `vx` at touchdown (m/s).
+    pub horizontal_velocity: f64,
+    /// Air-relative speed at touchdown (m/s).
+    pub air_speed: f64,
+    /// Trajectory angle at touchdown (deg, negative descending).
+    pub angle_deg: f64,
+    /// Horizontal distance from the release point (m).
+    pub range: f64,
+}
+
+/// One parachute's opening.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ParachuteReport {
+    pub name: String,
+    /// Time of the deploying event (s), if it fired.
+    pub deploy_time: Option<f64>,
+    /// Start of filling `t_s` (s).
+    pub fill_start_time: Option<f64>,
+    /// Height above ground at the start of filling (m).
+    pub fill_start_altitude: Option<f64>,
+    /// Air-relative speed `V0` at the start of filling (m/s).
+    pub fill_start_velocity: Option<f64>,
+    /// Filling time `t_f = C√S/V0` (s).
+    pub fill_time: Option<f64>,
+    /// End of filling `t_s + t_f` (s), if reached before impact or release.
+    pub full_open_time: Option<f64>,
+    /// Peak opening load `F_i` (N; the supremum, left limits included).
+    pub peak_load: Option<f64>,
+    /// Time of the peak load (s).
+    pub peak_load_time: Option<f64>,
+    /// Peak load over the system weight `F_i/(m g)` at that time (g).
+    pub peak_load_g: Option<f64>,
+    /// Time of release (s), if released.
+    pub release_time: Option<f64>,
+}
+
+/// One event of the sequence.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventReport {
+    pub name: String,
+    pub fired: bool,
+    /// Firing time (s).
+    pub time: Option<f64>,
+    /// Height above ground when it fired (m).
+    pub altitude: Option<f64>,
+    /// Ground-relative speed when it fired (m/s).
+    pub velocity: Option<f64>,
+    /// Why it did not fire.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub not_fired_because: Option<String>,
+}
+
+/// A stage: an interval between events that deploy or release a parachute.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stage {
+    pub index: usize,
+    pub start_time: f64,
+    pub end_time: f64,
+    pub start_altitude: f64,
+    /// What is attached: `"pilot (deployed) + drag (packed) + store"`.
+    pub configuration: String,
+    /// Attached mass (kg).
+    pub mass: f64,
+    /// Drag area with every deployed canopy fully open (m²).
+    pub drag_area: f64,
+    /// `sqrt(2 m g / (ρ CdS))` at ground level (m/s).
+    pub terminal_velocity: f64,
+    /// The same at the stage's starting height (m/s).
+    pub terminal_velocity_at_start: f64,
+}
+
+/// Integrator work.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SolverReport {
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub rhs_evaluations: usize,
+    /// Pieces integrated between breakpoints.
+    pub segments: usize,
+    pub rtol: f64,
+    pub atol: f64,
+}
+
+impl SolverReport {
+    pub(crate) fn new(s: &Stats, segments: usize, rtol: f64, atol: f64) -> Self {
+        Self {
+            steps: s.steps,
+            rejected_steps: s.rejected,
+            rhs_evaluations: s.rhs_evals,
+            segments,
+            rtol,
+            atol,
+        }
+    }
+}
+
+/// The flight summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub name: String,
+    pub release_altitude: f64,
+    pub impact: Impact,
+    pub parachutes: Vec<ParachuteReport>,
+    /// Peak of `|a − g⃗|/g` over the flight (g).
+    pub peak_load_factor: f64,
+    pub peak_load_factor_time: f64,
+    /// Peak of `|da/dt|` inside smooth pieces (m/s³); steps of the acceleration at impulse
+    /// edges and at the end of filling are jumps, not jerk.
+    pub peak_jerk: f64,
+    pub peak_jerk_time: f64,
+    pub events: Vec<EventReport>,
+    pub stages: Vec<Stage>,
+    pub solver: SolverReport,
+    /// Statements about the model the reader should know.
+    pub notes: Vec<String>,
+}
+
+/// One row of the trajectory table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub time: f64,
+    pub x: f64,
+    pub h: f64,
+    pub vx: f64,
+    pub vh: f64,
+    pub speed: f64,
+    pub air_speed: f64,
+    pub angle_deg: f64,
+    pub density: f64,
+    pub mass: f64,
+    pub drag_area: f64,
+    pub added_mass: f64,
+    /// Opening load of each parachute, in model order (N; 0 when not deployed or gone).
+    pub loads: Vec<f64>,
+    pub load_factor: f64,
+    /// Index into `Summary::stages`.
+    pub stage: usize,
+    /// Name of the event at this instant, if the row is an event row.
+    pub event: Option<String>,
+}
+
+/// The trajectory at a fixed interval plus a row at each event.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Trajectory {
+    pub parachute_names: Vec<String>,
+    pub rows: Vec<Row>,
+}
+
+/// A flown scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Flight {
+    pub summary: Summary,
+    pub trajectory: Option<Trajectory>,
+}

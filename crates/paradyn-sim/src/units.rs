@@ -1,0 +1,365 @@
+//! Quantities with units: `"1500 ft"`, `"41.15 m/s"`, `"0.3 kN"`, or a bare number in SI.
+//!
+//! A quantity is parsed against the dimension its field expects; a unit of another dimension is
+//! an error, and so is a bare number where the dimension is an angle (everyone means degrees,
+//! SI says radians: we make the user say which).
+use std::fmt;
+
+/// The physical dimension a field expects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dimension {
+    Length,
+    Velocity,
+    Mass,
+    Area,
+    Force,
+    Time,
+    Angle,
+    /// A temperature difference (K).
+    Temperature,
+    Density,
+    Dimensionless,
+}
+
+impl Dimension {
+    /// SI unit written in messages.
+    pub fn si_unit(self) -> &'static str {
+        match self {
+            Self::Length => "m",
+            Self::Velocity => "m/s",
+            Self::Mass => "kg",
+            Self::Area => "m2",
+            Self::Force => "N",
+            Self::Time => "s",
+            Self::Angle => "rad",
+            Self::Temperature => "K",
+            Self::Density => "kg/m3",
+            Self::Dimensionless => "",
+        }
+    }
+
+    /// Name of the dimension in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Length => "length",
+            Self::Velocity => "velocity",
+            Self::Mass => "mass",
+            Self::Area => "area",
+            Self::Force => "force",
+            Self::Time => "time",
+            Self::Angle => "angle",
+            Self::Temperature => "temperature difference",
+            Self::Density => "density",
+            Self::Dimensionless => "dimensionless number",
+        }
+    }
+
+    /// Units accepted for this dimension, as listed in error messages.
+    pub fn accepted(self) -> String {
+        UNITS
+            .iter()
+            .filter(|u| u.1 == self)
+            .map(|u| u.0)
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// (symbol, dimension, factor to SI).
+const UNITS: &[(&str, Dimension, f64)] = &[
+    ("m", Dimension::Length, 1.0),
+    ("km", Dimension::Length, 1000.0),
+    ("ft", Dimension::Length, 0.3048),
+    ("m/s", Dimension::Velocity, 1.0),
+    ("km/h", Dimension::Velocity, 1000.0 / 3600.0),
+    ("kn", Dimension::Velocity, 1852.0 / 3600.0),
+    ("kt", Dimension::Velocity, 1852.0 / 3600.0),
+    ("ft/s", Dimension::Velocity, 0.3048),
+    ("kg", Dimension::Mass, 1.0),
+    ("g", Dimension::Mass, 1e-3),
+    ("lb", Dimension::Mass, 0.453_592_37),
+    ("m2", Dimension::Area, 1.0),
+    ("m^2", Dimension::Area, 1.0),
+    ("ft2", Dimension::Area, 0.3048 * 0.3048),
+    ("ft^2", Dimension::Area, 0.3048 * 0.3048),
+    ("N", Dimension::Force, 1.0),
+    ("kN", Dimension::Force, 1000.0),
+    ("lbf", Dimension::Force, 4.448_221_615_260_5),
+    ("s", Dimension::Time, 1.0),
+    ("ms", Dimension::Time, 1e-3),
+    ("min", Dimension::Time, 60.0),
+    ("deg", Dimension::Angle, std::f64::consts::PI / 180.0),
+    ("rad", Dimension::Angle, 1.0),
+    ("K", Dimension::Temperature, 1.0),
+    ("kg/m3", Dimension::Density, 1.0),
+    ("kg/m^3", Dimension::Density, 1.0),
+];
+
+/// Why a quantity could not be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum UnitError {
+    #[error("expected a {dim} such as \"{example}\", found {found}")]
+    WrongType {
+        dim: &'static str,
+        example: String,
+        found: String,
+    },
+    #[error("cannot read a number in {text:?} (expected a {dim} such as \"{example}\")")]
+    NoNumber {
+        text: String,
+        dim: &'static str,
+        example: String,
+    },
+    #[error("unknown unit {unit:?} in {text:?} (a {dim} takes {accepted})")]
+    UnknownUnit {
+        text: String,
+        unit: String,
+        dim: &'static str,
+        accepted: String,
+    },
+    #[error("unit {unit:?} in {text:?} is a {found}, but a {dim} is expected (use {accepted})")]
+    WrongDimension {
+        text: String,
+        unit: String,
+        found: &'static str,
+        dim: &'static str,
+        accepted: String,
+    },
+    #[error("an angle needs a unit: write \"{value} deg\" or \"{value} rad\"")]
+    BareAngle { value: String },
+    #[error("{text:?} is not a finite number")]
+    NotFinite { text: String },
+}
+
+fn example(dim: Dimension) -> String {
+    match dim {
+        Dimension::Length => "1500 ft".into(),
+        Dimension::Velocity => "41.15 m/s".into(),
+        Dimension::Mass => "70 kg".into(),
+        Dimension::Area => "2.26 m2".into(),
+        Dimension::Force => "400 N".into(),
+        Dimension::Time => "9 s".into(),
+        Dimension::Angle => "0 deg".into(),
+        Dimension::Temperature => "15 K".into(),
+        Dimension::Density => "1.1 kg/m3".into(),
+        Dimension::Dimensionless => "0.75".into(),
+    }
+}
+
+/// Parse the text of a quantity (`"1500 ft"`, `"80ms"`, `"-3 deg"`, `"12"`) into SI.
+pub fn parse_str(text: &str, dim: Dimension) -> Result<f64, UnitError> {
+    let t = text.trim();
+    // Longest prefix that parses as a float: digits, sign, point, exponent.
+    let bytes = t.as_bytes();
+    let mut end = 0;
+    let mut best = None;
+    while end < bytes.len() {
+        end += 1;
+        if !t.is_char_boundary(end) {
+            continue;
+        }
+        let head = &t[..end];
+        // Reject Rust's "inf"/"nan" spellings as numbers: only plain decimal forms count.
+        if head
+            .chars()
+            .all(|c| c.is_ascii_digit() || matches!(c, '+' | '-' | '.' | 'e' | 'E'))
+        {
+            if let Ok(v) = head.parse::<f64>() {
+                best = Some((v, end));
+            }
+        } else {
+            break;
+        }
+    }
+    let Some((value, used)) = best else {
+        let lower = t.to_ascii_lowercase();
+        if lower.starts_with("nan") || lower.starts_with("inf") || lower.starts_with("-inf") {
+            return Err(UnitError::NotFinite { text: text.into() });
+        }
+        return Err(UnitError::NoNumber {
+            text: text.into(),
+            dim: dim.name(),
+            example: example(dim),
+        });
+    };
+    if !value.is_finite() {
+        return Err(UnitError::NotFinite { text: text.into() });
+    }
+    let unit = t[used..].trim();
+    if unit.is_empty() {
+        return from_number(value, dim);
+    }
+    match UNITS.iter().find(|u| u.0 == unit) {
+        Some(&(_, d, factor)) if d == dim => Ok(value * factor),
+        Some(&(_, d, _)) => Err(UnitError::WrongDimension {
+            text: text.into(),
+            unit: unit.into(),
+            found: d.name(),
+            dim: dim.name(),
+            accepted: dim.accepted(),
+        }),
+        None => Err(UnitError::UnknownUnit {
+            text: text.into(),
+            unit: unit.into(),
+            dim: dim.name(),
+            accepted: if dim == Dimension::Dimensionless {
+                "no unit".into()
+            } else {
+                dim.accepted()
+            },
+        }),
+    }
+}
+
+/// A bare number: SI, except an angle, which must carry a unit.
+pub fn from_number(value: f64, dim: Dimension) -> Result<f64, UnitError> {
+    if !value.is_finite() {
+        return Err(UnitError::NotFinite {
+            text: value.to_string(),
+        });
+    }
+    if dim == Dimension::Angle {
+        return Err(UnitError::BareAngle {
+            value: fmt_num(value),
+        });
+    }
+    Ok(value)
+}
+
+/// Parse a JSON value (number or string) as a quantity of `dim`.
+pub fn parse_value(v: &serde_json::Value, dim: Dimension) -> Result<f64, UnitError> {
+    match v {
+        serde_json::Value::Number(n) => match n.as_f64() {
+            Some(x) => from_number(x, dim),
+            None => Err(UnitError::NotFinite { text: n.to_string() }),
+        },
+        serde_json::Value::String(s) => parse_str(s, dim),
+        other => Err(UnitError::WrongType {
+            dim: dim.name(),
+            example: example(dim),
+            found: json_kind(other).into(),
+        }),
+    }
+}
+
+/// "a string", "an object", ... for messages.
+pub fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
+fn fmt_num(v: f64) -> String {
+    format!("{v}")
+}
+
+/// A value with its dimension, printed in SI (`"457.2 m"`).
+pub struct Si(pub f64, pub Dimension);
+
+impl fmt::Display for Si {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let u = self.1.si_unit();
+        if u.is_empty() {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{} {u}", self.0)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Dimension::*;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+    }
+
+    #[test]
+    fn issue_examples() {
+        assert!(close(parse_str("1500 ft", Length).unwrap(), 457.2));
+        assert!(close(parse_str("41.15 m/s", Velocity).unwrap(), 41.15));
+        assert!(close(
+            parse_str("80 kn", Velocity).unwrap(),
+            80.0 * 1852.0 / 3600.0
+        ));
+        assert!(close(parse_str("160 lb", Mass).unwrap(), 72.574_779_2));
+        assert!(close(parse_str("2.26 m2", Area).unwrap(), 2.26));
+        assert!(close(parse_str("400 N", Force).unwrap(), 400.0));
+        assert!(close(parse_str("0.3 kN", Force).unwrap(), 300.0));
+        assert!(close(parse_str("150 lbf", Force).unwrap(), 667.233_242_289_075));
+        assert!(close(parse_str("80 ms", Time).unwrap(), 0.08));
+        assert!(close(parse_str("15 K", Temperature).unwrap(), 15.0));
+        assert!(close(parse_str("1.1 kg/m3", Density).unwrap(), 1.1));
+        assert!(close(
+            parse_str("90 deg", Angle).unwrap(),
+            std::f64::consts::FRAC_PI_2
+        ));
+        assert!(close(
+            parse_str("100 km/h", Velocity).unwrap(),
+            27.777_777_777_777_78
+        ));
+        assert!(close(parse_str("10 ft/s", Velocity).unwrap(), 3.048));
+        assert!(close(parse_str("1 ft2", Area).unwrap(), 0.092_903_04));
+        assert!(close(parse_str("2 km", Length).unwrap(), 2000.0));
+        assert!(close(parse_str("500 g", Mass).unwrap(), 0.5));
+        assert!(close(parse_str("-1.5e2 m", Length).unwrap(), -150.0));
+        assert!(close(parse_str("80ms", Time).unwrap(), 0.08));
+    }
+
+    #[test]
+    fn bare_numbers_are_si_except_angles() {
+        assert_eq!(parse_str("12", Length).unwrap(), 12.0);
+        assert_eq!(parse_value(&serde_json::json!(3.5), Mass).unwrap(), 3.5);
+        assert!(matches!(
+            parse_value(&serde_json::json!(0), Angle),
+            Err(UnitError::BareAngle { .. })
+        ));
+        assert!(matches!(parse_str("0", Angle), Err(UnitError::BareAngle { .. })));
+    }
+
+    #[test]
+    fn errors() {
+        assert!(matches!(
+            parse_str("3 furlong", Length),
+            Err(UnitError::UnknownUnit { .. })
+        ));
+        assert!(matches!(
+            parse_str("3 kg", Length),
+            Err(UnitError::WrongDimension { .. })
+        ));
+        assert!(matches!(
+            parse_str("NaN m", Length),
+            Err(UnitError::NotFinite { .. })
+        ));
+        assert!(matches!(
+            parse_str("inf m", Length),
+            Err(UnitError::NotFinite { .. })
+        ));
+        assert!(matches!(parse_str("m", Length), Err(UnitError::NoNumber { .. })));
+        assert!(matches!(
+            parse_str("1e999 m", Length),
+            Err(UnitError::NotFinite { .. })
+        ));
+        assert!(matches!(
+            parse_value(&serde_json::json!(true), Length),
+            Err(UnitError::WrongType { .. })
+        ));
+        assert!(matches!(
+            parse_str("2 m", Dimensionless),
+            Err(UnitError::WrongDimension { .. })
+        ));
+        assert!(matches!(
+            parse_str("2 zz", Dimensionless),
+            Err(UnitError::UnknownUnit { .. })
+        ));
+        let msg = parse_str("3 kg", Length).unwrap_err().to_string();
+        assert!(msg.contains("mass") && msg.contains("length"), "{msg}");
+    }
+}

@@ -1,0 +1,52 @@
+//! Reading a scenario file: text → JSON → `--set` overrides → validated model.
+//! Every error names the file (and the field path, from the library).
+use std::path::{Path, PathBuf};
+
+use paradyn_sim::{paths, scenario, Model};
+use serde_json::Value;
+
+use crate::error::{CliError, Result};
+
+/// A loaded scenario: its path, its JSON (with overrides applied) and the validated model.
+pub struct LoadedScenario {
+    pub path: PathBuf,
+    pub doc: Value,
+    pub model: Model,
+}
+
+/// Prefix a library error with the file it came from.
+pub fn in_file(path: &Path, e: paradyn_sim::Error) -> CliError {
+    if e.is_input() {
+        CliError::input(format!("{}: {e}", path.display()))
+    } else {
+        CliError::failed(format!("{}: {e}", path.display()))
+    }
+}
+
+/// Read and validate `path`, applying `overrides` (`PATH=VALUE`) first.
+pub fn load(path: &Path, overrides: &[String]) -> Result<LoadedScenario> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::input(format!("{}: cannot read the scenario: {e}", path.display())))?;
+    let mut doc = scenario::parse_json(&text).map_err(|e| in_file(path, e))?;
+    for spec in overrides {
+        let (p, v) = paths::parse_override(spec).map_err(|e| CliError::input(format!("--set: {e}")))?;
+        paths::set(&mut doc, &p, v).map_err(|e| CliError::input(format!("--set {spec:?}: {e}")))?;
+    }
+    let model = Model::from_value(&doc).map_err(|e| {
+        if overrides.is_empty() {
+            in_file(path, e)
+        } else {
+            CliError::input(format!("{} (with --set overrides): {e}", path.display()))
+        }
+    })?;
+    Ok(LoadedScenario {
+        path: path.to_path_buf(),
+        doc,
+        model,
+    })
+}
+
+/// Parse a quantity given on the command line (`--altitude "400 m"`).
+pub fn cli_quantity(flag: &str, text: &str, dim: paradyn_sim::units::Dimension) -> Result<f64> {
+    paradyn_sim::units::parse_str(text, dim).map_err(|e| CliError::input(format!("{flag}: {e}")))
+}

@@ -1,0 +1,1 @@
+//! `paradyn batch` tests.

@@ -1,0 +1,1 @@
+//! `paradyn design` tests.
