@@ -1,1 +1,430 @@
-//! Filling-constant fits (placeholder until the fit crate lands).
+//! paradyn-fit — fit the canopy filling constants A, B, C to wind-tunnel records.
+//!
+//! Model (shared/MODEL.md, the paper's eqs. 13–14): run r's drag area is
+//! `CdS(t) = (CdS)₀,r · S*(τ)`, `S* = A τ^B + (1 − A) τ²` for τ < 1 and 1 after,
+//! `τ = t·V_r/(C√S_r)`. A, B, C are shared by every run ("collapse to one curve"); each
+//! run's fully open (CdS)₀ is taken from the record or fitted.
+//!
+//! # Formulation of the bilinear problem
+//! With (CdS)₀ unknown the model `D_r·(τ² + A·(τ^B − τ²))` is bilinear in (D_r, A), and A is
+//! shared. The search is split so that every nonlinear step is over at most two variables
+//! and everything linear is solved exactly:
+//! - outer ([`search`]): (B, C) by a coarse grid, then Nelder–Mead (argmin), then polishing
+//!   restarts — the grid guards against stopping in the wrong basin;
+//! - inner ([`inner`]), for fixed (B, C): the exact optimum over A and all D_r. Physical
+//!   curves (`S* ≥ 0`, `dS*/dτ ≥ 0` on a τ grid) make A an interval for each B. When every
+//!   (CdS)₀ is given the cost is quadratic in A: a clarabel QP with those constraints. When
+//!   some are unknown, each D_r ≥ 0 has a closed form for fixed A, so the cost becomes a
+//!   function of A alone, minimised globally (scan + Brent) on the interval.
+//! The result is therefore the least-squares optimum among physical curves over the box
+//! `1 ≤ B ≤ b_max`, `c_lo ≤ C ≤ c_hi`, `|A| ≤ a_limit`. The reported (CdS)₀ are re-solved at
+//! the optimum as a clarabel QP (`D ≥ 0`), a check on the closed form.
+//!
+//! Pure: no files, no printing. [`record::parse_csv`] reads any `std::io::Read`.
+pub mod config_edit;
+pub mod error;
+pub mod inner;
+pub mod qp;
+pub mod record;
+pub mod search;
+pub mod stats;
+pub mod synth;
+
+use serde::Serialize;
+
+pub use error::FitError;
+pub use record::{parse_csv, Record, Run};
+pub use search::SearchOptions;
+
+/// Largest |correlation| between two of A, B, C before the verdict says the data cannot
+/// separate them.
+pub const CORRELATION_LIMIT: f64 = 0.99;
+
+/// Fit of one run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunFit {
+    pub run: String,
+    /// m/s
+    pub velocity: f64,
+    /// m²
+    pub canopy_area: f64,
+    /// (CdS)₀ in m², given or fitted.
+    pub full_drag_area: f64,
+    /// True if `full_drag_area` was fitted (not read from the record).
+    pub full_drag_area_fitted: bool,
+    /// 95 % interval of the fitted (CdS)₀ (absent when given).
+    pub full_drag_area_confidence_95: Option<[f64; 2]>,
+    /// Filling time C√S/V, s.
+    pub fill_time: f64,
+    pub samples: usize,
+    /// RMS residual, m².
+    pub rms: f64,
+    pub r_squared: f64,
+}
+
+/// Intervals of the three constants.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Intervals {
+    pub a: [f64; 2],
+    pub b: [f64; 2],
+    pub c: [f64; 2],
+}
+
+/// The search box actually used.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SearchBox {
+    pub a: [f64; 2],
+    pub b: [f64; 2],
+    pub c: [f64; 2],
+    /// Physical interval of A at the fitted B.
+    pub a_physical_at_b: [f64; 2],
+    pub evaluations: u64,
+}
+
+/// The result of a fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitResult {
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
+    pub runs: Vec<RunFit>,
+    /// Overall RMS residual, m².
+    pub rms: f64,
+    pub r_squared: f64,
+    /// Residual sum of squares, m⁴.
+    pub rss: f64,
+    pub samples: usize,
+    /// Number of fitted parameters (3 + fitted (CdS)₀).
+    pub parameters: usize,
+    pub confidence_95: Intervals,
+    /// Standard errors of A, B, C.
+    pub standard_error: [f64; 3],
+    /// Correlation matrix of A, B, C.
+    pub correlation: [[f64; 3]; 3],
+    /// Lag-one correlation of the residuals within runs.
+    pub residual_autocorrelation: f64,
+    /// False when the data cannot pin down at least one of A, B, C.
+    pub identifiable: bool,
+    /// True when A sits on the physical limit of its interval.
+    pub a_at_physical_limit: bool,
+    /// Plain-language findings, most important first.
+    pub verdict: Vec<String>,
+    pub search: SearchBox,
+}
+
+/// One row of the residual table.
+#[derive(Debug, Clone, Serialize)]
+pub struct Residual {
+    pub run: String,
+    pub line: u64,
+    pub time: f64,
+    pub tau: f64,
+    pub drag_area: f64,
+    pub fitted: f64,
+    pub residual: f64,
+}
+
+impl FitResult {
+    /// The fitted constants as the simulator takes them.
+    pub fn constants(&self) -> paradyn_sim::filling::FillingConstants {
+        paradyn_sim::filling::FillingConstants { a: self.a, b: self.b, c: self.c }
+    }
+
+    /// Residuals of every sample of `record` (the record that was fitted).
+    pub fn residuals(&self, record: &Record) -> Vec<Residual> {
+        let mut out = Vec::with_capacity(record.len());
+        for (run, fit) in record.runs.iter().zip(&self.runs) {
+            let rate = run.rate();
+            for ((&t, &y), &line) in run.time.iter().zip(&run.drag_area).zip(&run.lines) {
+                let p = stats::point(self.a, self.b, self.c, fit.full_drag_area, rate, t);
+                out.push(Residual {
+                    run: run.name.clone(),
+                    line,
+                    time: t,
+                    tau: p.tau,
+                    drag_area: y,
+                    fitted: p.value,
+                    residual: y - p.value,
+                });
+            }
+        }
+        out
+    }
+}
+
+/// Residual sum of squares of `record` for constants (a, b, c) and (CdS)₀ per run — the
+/// quantity the fit minimises.
+pub fn rss(record: &Record, a: f64, b: f64, c: f64, full: &[f64]) -> f64 {
+    record
+        .runs
+        .iter()
+        .zip(full)
+        .map(|(run, &d)| {
+            let rate = run.rate();
+            run.time
+                .iter()
+                .zip(&run.drag_area)
+                .map(|(&t, &y)| {
+                    let r = y - d * paradyn_sim::filling::s_star(a, b, t * rate / c);
+                    r * r
+                })
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+/// The C box: from a fill time a hundredth of the shortest record (or half the first
+/// sample) to four times the longest record.
+fn c_box(record: &Record) -> (f64, f64) {
+    let mut min_span = f64::INFINITY;
+    let mut max_span: f64 = 0.0;
+    let mut first = f64::INFINITY;
+    for run in &record.runs {
+        let rate = run.rate();
+        let last = run.time.last().copied().unwrap_or(0.0);
+        min_span = min_span.min(last * rate);
+        max_span = max_span.max(last * rate);
+        if let Some(&t) = run.time.iter().find(|&&t| t > 0.0) {
+            first = first.min(t * rate);
+        }
+    }
+    let lo = (0.01 * min_span).max(0.5 * first);
+    (lo, 4.0 * max_span)
+}
+
+/// Fit A, B, C (and the unknown (CdS)₀) to a validated record.
+pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError> {
+    let full = inner::Prepared::new(record, 1);
+    let n = record.len();
+    let stride = n.div_ceil(opts.grid_samples.max(1)).max(1);
+    let thin = inner::Prepared::new(record, stride);
+    let (c_lo, c_hi) = c_box(record);
+    let bounds = search::Box2 { b: (1.0, opts.b_max), ln_c: (c_lo.ln(), c_hi.ln()) };
+    let found = search::search(&full, &thin, bounds, opts)?;
+    let (b, c) = (found.b, found.c);
+    let grid = inner::tau_grid();
+    let best = inner::solve(&full, b, c.ln(), &grid, opts.a_limit)?;
+    let a = best.a;
+
+    // (CdS)₀ of the runs without a given value: the QP D ≥ 0 at the optimum (clarabel).
+    let fitted: Vec<bool> = record.runs.iter().map(|r| r.full_drag_area.is_none()).collect();
+    let d = final_full_drag_areas(&full, record, a, b, c, &best.d)?;
+
+    let cov = stats::covariance(record, a, b, c, &d, &fitted);
+    let t = stats::t975(cov.dof);
+    let se: Vec<f64> = (0..cov.cov.nrows()).map(|i| cov.cov[(i, i)].max(0.0).sqrt()).collect();
+    let clip = |v: f64, h: f64, lo: f64, hi: f64| -> ([f64; 2], bool) {
+        let (l, u) = (v - t * h, v + t * h);
+        let clipped = !(l.is_finite() && u.is_finite()) || l < lo || u > hi;
+        let l = if l.is_finite() { l.max(lo) } else { lo };
+        let u = if u.is_finite() { u.min(hi) } else { hi };
+        ([l.min(v), u.max(v)], clipped)
+    };
+    let a_box = (-opts.a_limit, opts.a_limit);
+    let (ci_a, clip_a) = clip(a, se[0], a_box.0, a_box.1);
+    let (ci_b, clip_b) = clip(b, se[1], 1.0, opts.b_max);
+    let (ci_c, clip_c) = clip(c, se[2], 0.0, f64::INFINITY);
+
+    // Per-run and overall quality.
+    let mut runs = Vec::with_capacity(record.runs.len());
+    let (mut rss_all, mut sy, mut syy) = (0.0, 0.0, 0.0);
+    let mut col = 3;
+    for (r, run) in record.runs.iter().enumerate() {
+        let rate = run.rate();
+        let (mut rss_r, mut my) = (0.0, 0.0);
+        for (&tm, &y) in run.time.iter().zip(&run.drag_area) {
+            let p = stats::point(a, b, c, d[r], rate, tm);
+            rss_r += (y - p.value).powi(2);
+            my += y;
+            sy += y;
+            syy += y * y;
+        }
+        let m = run.time.len() as f64;
+        my /= m;
+        let sst: f64 = run.drag_area.iter().map(|y| (y - my).powi(2)).sum();
+        rss_all += rss_r;
+        let ci = if fitted[r] {
+            let h = t * se[col];
+            col += 1;
+            Some([d[r] - h, d[r] + h])
+        } else {
+            None
+        };
+        runs.push(RunFit {
+            run: run.name.clone(),
+            velocity: run.velocity,
+            canopy_area: run.canopy_area,
+            full_drag_area: d[r],
+            full_drag_area_fitted: fitted[r],
+            full_drag_area_confidence_95: ci,
+            fill_time: c * run.canopy_area.sqrt() / run.velocity,
+            samples: run.time.len(),
+            rms: (rss_r / m).sqrt(),
+            r_squared: if sst > 0.0 { 1.0 - rss_r / sst } else { f64::NAN },
+        });
+    }
+    let nf = n as f64;
+    let sst_all = syy - sy * sy / nf;
+    let r_squared = if sst_all > 0.0 { 1.0 - rss_all / sst_all } else { f64::NAN };
+    let mut correlation = [[0.0; 3]; 3];
+    for (i, row) in correlation.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = cov.corr[(i, j)];
+        }
+    }
+    let near = |x: f64| (a - x).abs() <= 1e-7 * (1.0 + a.abs());
+    let a_at_limit = (near(best.a_range.0) && best.a_range.0 > a_box.0) || (near(best.a_range.1) && best.a_range.1 < a_box.1);
+
+    let mut result = FitResult {
+        a,
+        b,
+        c,
+        runs,
+        rms: (rss_all / nf).sqrt(),
+        r_squared,
+        rss: rss_all,
+        samples: n,
+        parameters: cov.cov.nrows(),
+        confidence_95: Intervals { a: ci_a, b: ci_b, c: ci_c },
+        standard_error: [se[0], se[1], se[2]],
+        correlation,
+        residual_autocorrelation: cov.rho,
+        identifiable: true,
+        a_at_physical_limit: a_at_limit,
+        verdict: Vec::new(),
+        search: SearchBox {
+            a: [a_box.0, a_box.1],
+            b: [1.0, opts.b_max],
+            c: [c_lo, c_hi],
+            a_physical_at_b: [best.a_range.0, best.a_range.1],
+            evaluations: found.evaluations,
+        },
+    };
+    verdict(&mut result, [clip_a, clip_b, clip_c], (c_lo, c_hi), opts, cov.conditioning);
+    Ok(result)
+}
+
+fn final_full_drag_areas(
+    data: &inner::Prepared,
+    record: &Record,
+    a: f64,
+    b: f64,
+    c: f64,
+    closed_form: &[f64],
+) -> Result<Vec<f64>, FitError> {
+    let unknown: Vec<usize> = (0..record.runs.len()).filter(|&r| record.runs[r].full_drag_area.is_none()).collect();
+    let mut d = closed_form.to_vec();
+    if unknown.is_empty() {
+        return Ok(d);
+    }
+    let k = unknown.len();
+    let mut p = vec![0.0; k * k];
+    let mut q = vec![0.0; k];
+    let mut g = vec![0.0; k * k];
+    let h = vec![0.0; k];
+    for (i, &r) in unknown.iter().enumerate() {
+        let s = inner::Sums::of(&data.runs[r], b, c.ln());
+        let (yf, ff) = (s.syg + a * s.syh, s.sgg + 2.0 * a * s.sgh + a * a * s.shh);
+        // Scale each run's objective to order one (does not move the optimum).
+        let w = 1.0 / ff.max(f64::MIN_POSITIVE);
+        p[i * k + i] = 2.0 * ff * w;
+        q[i] = -2.0 * yf * w;
+        g[i * k + i] = -1.0;
+    }
+    let x = qp::solve(&p, &q, &g, &h)?;
+    for (i, &r) in unknown.iter().enumerate() {
+        let v = x[i];
+        // The QP and the closed form must agree; a clarabel value at the bound is ≈1e-10.
+        let cf = closed_form[r];
+        if !(v > 1e-8 * cf.abs().max(1.0)) || cf <= 0.0 {
+            return Err(FitError::NonPositiveFullDragArea { run: record.runs[r].name.clone(), value: v.max(cf) });
+        }
+        // Keep the exact closed form (clarabel agrees to its tolerance).
+        d[r] = if (v - cf).abs() <= 1e-6 * cf { cf } else { v };
+    }
+    Ok(d)
+}
+
+fn verdict(res: &mut FitResult, clipped: [bool; 3], c_box: (f64, f64), opts: &SearchOptions, conditioning: f64) {
+    let names = ["A", "B", "C"];
+    let mut v = Vec::new();
+    let mut bad = Vec::new();
+    let halfwidth = |ci: [f64; 2]| 0.5 * (ci[1] - ci[0]);
+    let cis = [res.confidence_95.a, res.confidence_95.b, res.confidence_95.c];
+    let vals = [res.a, res.b, res.c];
+    for k in 0..3 {
+        let wide = match k {
+            0 => halfwidth(cis[0]) > 0.5,
+            _ => halfwidth(cis[k]) > 0.5 * vals[k].abs(),
+        };
+        if clipped[k] || wide {
+            bad.push(k);
+        }
+    }
+    let mut pairs = Vec::new();
+    for i in 0..3 {
+        for j in i + 1..3 {
+            let r = res.correlation[i][j];
+            if r.abs() > CORRELATION_LIMIT {
+                pairs.push((i, j, r));
+            }
+        }
+    }
+    let degenerate_ab = (res.confidence_95.b[0] <= 2.0 && 2.0 <= res.confidence_95.b[1] && bad.contains(&0))
+        || (res.confidence_95.a[0] <= 0.0 && 0.0 <= res.confidence_95.a[1] && bad.contains(&1));
+    res.identifiable = bad.is_empty() && pairs.is_empty() && conditioning > 1e-12;
+    if res.identifiable {
+        v.push(format!(
+            "A, B and C are determined by the data: A = {:.4} [{:.4}, {:.4}], B = {:.4} [{:.4}, {:.4}], C = {:.4} [{:.4}, {:.4}] (95 %)",
+            res.a, cis[0][0], cis[0][1], res.b, cis[1][0], cis[1][1], res.c, cis[2][0], cis[2][1]
+        ));
+    } else {
+        let list: Vec<&str> = bad.iter().map(|&k| names[k]).collect();
+        if !list.is_empty() {
+            v.push(format!(
+                "the data cannot determine {}: the 95 % interval is wide or reaches the edge of the search box",
+                list.join(", ")
+            ));
+        }
+        for &(i, j, r) in &pairs {
+            v.push(format!(
+                "the data cannot separate {} and {} (correlation {r:+.4}): they trade off against each other",
+                names[i], names[j]
+            ));
+        }
+        if degenerate_ab {
+            v.push(
+                "S* ≈ τ² here: with B = 2 (or A = 0) the curve is τ² whatever the other constant is, so A and B are interchangeable; record the early filling (small τ) more densely or fix one of them"
+                    .into(),
+            );
+        }
+        if conditioning <= 1e-12 {
+            v.push("the least-squares problem is singular in some direction (conditioning below 1e-12)".into());
+        }
+    }
+    if res.a_at_physical_limit {
+        v.push(format!(
+            "A = {:.4} sits on the physical limit at B = {:.4} (the curve would otherwise shrink or turn negative): the optimum is constrained",
+            res.a, res.b
+        ));
+    }
+    if (res.b - 1.0).abs() < 1e-9 || (res.b - opts.b_max).abs() < 1e-9 {
+        v.push(format!("B = {:.4} is at the edge of the search range [1, {}]", res.b, opts.b_max));
+    }
+    if (res.c - c_box.0).abs() <= 1e-9 * c_box.0 || (res.c - c_box.1).abs() <= 1e-9 * c_box.1 {
+        v.push(format!("C = {:.4} is at the edge of the search range [{:.4}, {:.4}]", res.c, c_box.0, c_box.1));
+    }
+    if res.r_squared < 0.98 {
+        v.push(format!(
+            "poor fit (R² = {:.4}): the record is not well described by S* = A τ^B + (1 − A) τ²",
+            res.r_squared
+        ));
+    }
+    if res.residual_autocorrelation > 0.5 {
+        v.push(format!(
+            "residuals of neighbouring samples are correlated (ρ = {:.2}): the curve misses systematic structure, or the noise is not white; intervals are widened for it",
+            res.residual_autocorrelation
+        ));
+    }
+    res.verdict = v;
+}

@@ -1,0 +1,344 @@
+//! The inner problem: for fixed (B, C), the least-squares optimum over A and the runs'
+//! (CdS)₀ among physical curves.
+//!
+//! With `g = τ²`, `h = τ^B − τ²` while filling (`g = 1`, `h = 0` after, both 0 at τ = 0) the
+//! model is `D_r·(g + A·h)`. Per run five sums of the data against `g` and `h` hold all the
+//! least-squares information, so the inner problem costs `O(runs)` once they are formed.
+//!
+//! - Every (CdS)₀ given: the cost is a quadratic in A alone; it is solved as a clarabel QP
+//!   with the physical constraints below.
+//! - Some (CdS)₀ unknown: for fixed A each unknown `D_r ≥ 0` has the closed form
+//!   `max(0, ⟨y, f⟩/⟨f, f⟩)` (a one-variable bound-constrained least squares). Eliminating
+//!   them (variable projection) leaves a cost `ψ(A)` of one variable on the physical
+//!   interval of A; it is minimised globally by a scan of [`SCAN`] points followed by Brent's
+//!   method on the best bracket. A is the only coupling between runs, so this is the exact
+//!   optimum over (A, D) for the given (B, C), not an alternating approximation.
+//!
+//! Physical curves: `S*(τ) ≥ 0` and `dS*/dτ ≥ 0` on the grid [`tau_grid`] (dense near 0, where
+//! a B > 2 curve with A > 1 first turns negative). Both are linear in A, so the feasible A
+//! for a given B is an interval; it is intersected with `|A| ≤ a_limit` (needed only near
+//! B = 2, where `h` vanishes and A is unbounded by physics).
+use crate::error::FitError;
+use crate::qp;
+use crate::record::Record;
+
+/// Points of the scan over A before Brent's method.
+pub const SCAN: usize = 48;
+/// Iteration limit of Brent's method on A.
+pub const BRENT_MAX_ITER: usize = 200;
+
+/// τ points where the physical constraints are imposed: 1e-4 … 1e-2 geometrically, then
+/// 0.01 … 1 in steps of 0.01.
+pub fn tau_grid() -> Vec<f64> {
+    let mut g: Vec<f64> = (0..20).map(|k| 1e-4 * 10f64.powf(f64::from(k) / 10.0)).collect();
+    g.extend((1..=100).map(|k| f64::from(k) / 100.0));
+    g
+}
+
+/// Constraint rows `a_k + A·d_k ≥ 0` for exponent B.
+pub fn constraint_rows(b: f64, grid: &[f64]) -> Vec<(f64, f64)> {
+    let mut rows = Vec::with_capacity(2 * grid.len());
+    for &tau in grid {
+        let tb1 = tau.powf(b - 1.0);
+        // dS*/dτ = 2τ + A·(B τ^(B−1) − 2τ)
+        rows.push((2.0 * tau, b * tb1 - 2.0 * tau));
+        // S* = τ² + A·(τ^B − τ²)
+        rows.push((tau * tau, tb1 * tau - tau * tau));
+    }
+    rows
+}
+
+/// The interval of A for which the curve is physical on the grid, within `|A| ≤ a_limit`.
+pub fn feasible_a(b: f64, grid: &[f64], a_limit: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (-a_limit, a_limit);
+    for (a, d) in constraint_rows(b, grid) {
+        // a > 0 for τ > 0, so A = 0 is always feasible.
+        if d > 0.0 {
+            lo = lo.max(-a / d);
+        } else if d < 0.0 {
+            hi = hi.min(-a / d);
+        }
+    }
+    (lo, hi)
+}
+
+/// One run prepared for fast evaluation.
+#[derive(Debug, Clone)]
+pub struct PreparedRun {
+    /// ln(t·V/√S) of the samples with t > 0 (ln τ = this − ln C).
+    log_scaled_time: Vec<f64>,
+    /// Their drag areas.
+    y: Vec<f64>,
+    /// Σy² over all samples of the run (samples at t = 0 add only here).
+    pub syy: f64,
+    /// Given (CdS)₀.
+    pub full: Option<f64>,
+}
+
+/// The record in the form the inner problem needs; `stride` keeps every n-th sample.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub runs: Vec<PreparedRun>,
+    pub syy: f64,
+}
+
+impl Prepared {
+    pub fn new(record: &Record, stride: usize) -> Self {
+        let stride = stride.max(1);
+        let runs: Vec<PreparedRun> = record
+            .runs
+            .iter()
+            .map(|r| {
+                let rate = r.rate();
+                let mut lt = Vec::new();
+                let mut y = Vec::new();
+                let mut syy = 0.0;
+                for (i, (&t, &d)) in r.time.iter().zip(&r.drag_area).enumerate() {
+                    if i % stride != 0 {
+                        continue;
+                    }
+                    syy += d * d;
+                    if t > 0.0 {
+                        lt.push((t * rate).ln());
+                        y.push(d);
+                    }
+                }
+                PreparedRun { log_scaled_time: lt, y, syy, full: r.full_drag_area }
+            })
+            .collect();
+        let syy = runs.iter().map(|r| r.syy).sum();
+        Self { runs, syy }
+    }
+}
+
+/// The five sums of one run at given (B, C).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Sums {
+    pub syg: f64,
+    pub syh: f64,
+    pub sgg: f64,
+    pub sgh: f64,
+    pub shh: f64,
+}
+
+impl Sums {
+    pub fn of(run: &PreparedRun, b: f64, ln_c: f64) -> Self {
+        let mut s = Sums::default();
+        for (&lt, &y) in run.log_scaled_time.iter().zip(&run.y) {
+            let x = lt - ln_c; // ln τ
+            if x >= 0.0 {
+                s.syg += y;
+                s.sgg += 1.0;
+            } else {
+                let t2 = (2.0 * x).exp();
+                let h = (b * x).exp() - t2;
+                s.syg += y * t2;
+                s.syh += y * h;
+                s.sgg += t2 * t2;
+                s.sgh += t2 * h;
+                s.shh += h * h;
+            }
+        }
+        s
+    }
+    /// ⟨y, f⟩ and ⟨f, f⟩ for f = g + A·h.
+    fn yf_ff(&self, a: f64) -> (f64, f64) {
+        (self.syg + a * self.syh, self.sgg + 2.0 * a * self.sgh + a * a * self.shh)
+    }
+    /// RSS of the run at (A, D).
+    pub fn rss(&self, syy: f64, a: f64, d: f64) -> f64 {
+        let (yf, ff) = self.yf_ff(a);
+        syy - 2.0 * d * yf + d * d * ff
+    }
+    /// The least-squares D ≥ 0 at A.
+    pub fn best_d(&self, a: f64) -> f64 {
+        let (yf, ff) = self.yf_ff(a);
+        if yf > 0.0 && ff > 0.0 {
+            yf / ff
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Optimum of the inner problem.
+#[derive(Debug, Clone)]
+pub struct Inner {
+    pub a: f64,
+    pub rss: f64,
+    /// (CdS)₀ per run (given or fitted).
+    pub d: Vec<f64>,
+    /// The physical interval of A at this B.
+    pub a_range: (f64, f64),
+}
+
+/// Solve the inner problem at (B, ln C).
+pub fn solve(data: &Prepared, b: f64, ln_c: f64, grid: &[f64], a_limit: f64) -> Result<Inner, FitError> {
+    let sums: Vec<Sums> = data.runs.iter().map(|r| Sums::of(r, b, ln_c)).collect();
+    let (lo, hi) = feasible_a(b, grid, a_limit);
+    let psi = |a: f64| -> f64 {
+        data.runs
+            .iter()
+            .zip(&sums)
+            .map(|(r, s)| s.rss(r.syy, a, r.full.unwrap_or_else(|| s.best_d(a))))
+            .sum()
+    };
+    let a = if data.runs.iter().all(|r| r.full.is_some()) {
+        known_full_qp(data, &sums, lo, hi)?.clamp(lo, hi)
+    } else {
+        minimise_on_interval(&psi, lo, hi)?
+    };
+    let d = data
+        .runs
+        .iter()
+        .zip(&sums)
+        .map(|(r, s)| r.full.unwrap_or_else(|| s.best_d(a)))
+        .collect();
+    Ok(Inner { a, rss: psi(a).max(0.0), d, a_range: (lo, hi) })
+}
+
+/// Every (CdS)₀ known: RSS(A) = const + q·A + ½·P·A², the QP of A under the physical
+/// constraints, solved with clarabel. Each grid constraint is a bound on A, so only the
+/// tightest lower and upper bound (the interval `lo ≤ A ≤ hi`) can be active; they are the
+/// rows passed to the solver (the same feasible set as the full grid, a tenth of the work).
+fn known_full_qp(data: &Prepared, sums: &[Sums], lo: f64, hi: f64) -> Result<f64, FitError> {
+    let (mut p, mut q) = (0.0, 0.0);
+    for (r, s) in data.runs.iter().zip(sums) {
+        let d = r.full.unwrap_or(0.0);
+        p += 2.0 * d * d * s.shh;
+        q += -2.0 * d * s.syh + 2.0 * d * d * s.sgh;
+    }
+    // Scale the objective to order one: the optimum does not change.
+    let scale = 1.0 / data.syy.max(f64::MIN_POSITIVE);
+    let x = qp::solve(&[p * scale], &[q * scale], &[1.0, -1.0], &[hi, -lo])?;
+    Ok(x[0])
+}
+
+/// Global minimum of a smooth function of one variable on [lo, hi]: scan, then Brent.
+pub fn minimise_on_interval(f: &impl Fn(f64) -> f64, lo: f64, hi: f64) -> Result<f64, FitError> {
+    if hi <= lo {
+        return Ok(lo);
+    }
+    let step = (hi - lo) / (SCAN - 1) as f64;
+    let xs: Vec<f64> = (0..SCAN).map(|i| lo + step * i as f64).collect();
+    let fs: Vec<f64> = xs.iter().map(|&x| f(x)).collect();
+    let mut best = 0;
+    for i in 1..SCAN {
+        if fs[i] < fs[best] {
+            best = i;
+        }
+    }
+    let a = xs[best.saturating_sub(1)];
+    let b = xs[(best + 1).min(SCAN - 1)];
+    let (x, fx) = brent(f, a, b, xs[best], fs[best])?;
+    Ok(if fx <= fs[best] { x } else { xs[best] })
+}
+
+/// Brent's minimisation on [a, b] starting from x (Numerical Recipes' `brent`, bounded).
+fn brent(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, x0: f64, f0: f64) -> Result<(f64, f64), FitError> {
+    const GOLD: f64 = 0.381_966_011_250_105_1;
+    let (mut x, mut w, mut v) = (x0, x0, x0);
+    let (mut fx, mut fw, mut fv) = (f0, f0, f0);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..BRENT_MAX_ITER {
+        let xm = 0.5 * (a + b);
+        let tol1 = 1e-12 * x.abs() + 1e-14;
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            return Ok((x, fx));
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let etemp = e;
+            e = d;
+            if p.abs() < (0.5 * q * etemp).abs() && p > q * (a - x) && p < q * (b - x) {
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = GOLD * e;
+        }
+        let u = if d.abs() >= tol1 { x + d } else { x + tol1.copysign(d) };
+        let fu = f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, w, x) = (w, x, u);
+            (fv, fw, fx) = (fw, fx, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, w) = (w, u);
+                (fv, fw) = (fw, fu);
+            } else if fu <= fv || v == x || v == w {
+                v = u;
+                fv = fu;
+            }
+        }
+    }
+    Err(FitError::IterationLimit { stage: "inner line search over A (Brent)".into(), limit: BRENT_MAX_ITER as u64 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use paradyn_sim::filling::{s_star, s_star_rate};
+
+    #[test]
+    fn feasible_interval_matches_the_analysis() {
+        let grid = tau_grid();
+        // B > 2: A ≤ 1 (up to the grid's first point), A ≥ −2/(B − 2).
+        let (lo, hi) = feasible_a(3.0, &grid, 100.0);
+        assert!((lo + 2.0).abs() < 1e-9, "{lo}");
+        assert!(hi >= 1.0 && hi < 1.001, "{hi}");
+        // B < 2: 0 ≤ A ≤ 2/(2 − B) (slightly below 0 allowed: the grid starts at 1e-4).
+        let (lo, hi) = feasible_a(1.5, &grid, 100.0);
+        assert!(lo <= 0.0 && lo > -0.02 && (hi - 4.0).abs() < 1e-9, "{lo} {hi}");
+        // B = 2: every A is physical; the search limit applies.
+        assert_eq!(feasible_a(2.0, &grid, 7.0), (-7.0, 7.0));
+        // Curves inside the interval really are physical on a fine grid.
+        for &b in &[1.0, 1.3, 2.5, 3.0, 6.0] {
+            let (lo, hi) = feasible_a(b, &grid, 100.0);
+            for a in [lo, hi] {
+                for k in 1..=1000 {
+                    let tau = f64::from(k) / 1000.0;
+                    assert!(s_star(a, b, tau) >= -1e-12);
+                    assert!(s_star_rate(a, b, tau) >= -1e-9, "a={a} b={b} tau={tau}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn brent_finds_a_minimum_inside_the_bracket() {
+        let f = |x: f64| (x - 0.3).powi(2) + 0.1 * (5.0 * x).sin();
+        let x = minimise_on_interval(&f, -2.0, 2.0).unwrap();
+        // Brute force on a fine grid.
+        let best = (0..=400_000).map(|i| -2.0 + 4.0 * f64::from(i) / 400_000.0).fold(
+            (0.0, f64::INFINITY),
+            |acc, x| if f(x) < acc.1 { (x, f(x)) } else { acc },
+        );
+        assert!(f(x) <= best.1 + 1e-12, "{x} {}", best.0);
+    }
+}

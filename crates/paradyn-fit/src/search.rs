@@ -1,0 +1,205 @@
+//! The outer search over the nonlinear constants (B, C), with A and the (CdS)₀ solved
+//! exactly inside ([`crate::inner`]).
+//!
+//! The cost is `RSS/Σy²` as a function of `(B, ln C)` (ln C makes the simplex scale-free).
+//! It has kinks (samples crossing τ = 1, the A constraint switching on) and may have more
+//! than one basin, so a gradient method started anywhere is not enough: a coarse grid
+//! (on a thinned copy of the data when the record is large) picks the most promising
+//! starts, Nelder–Mead (argmin) refines each on the full data, and the best result is
+//! polished by restarting Nelder–Mead with a small simplex until it no longer improves.
+//! Outside the box `1 ≤ B ≤ b_max`, `c_lo ≤ C ≤ c_hi` the cost is that of the nearest box
+//! point plus a penalty larger than any cost inside.
+use std::cell::{Cell, RefCell};
+
+use argmin::core::{CostFunction, Executor, State, TerminationReason, TerminationStatus};
+use argmin::solver::neldermead::NelderMead;
+use nalgebra::Vector2;
+
+use crate::error::FitError;
+use crate::inner::{self, Prepared};
+
+/// Limits of the whole search.
+#[derive(Debug, Clone)]
+pub struct SearchOptions {
+    /// Largest B searched (B ≥ 1 always).
+    pub b_max: f64,
+    /// |A| limit (only binding near B = 2, where physics leaves A free).
+    pub a_limit: f64,
+    /// Nelder–Mead iteration limit of each run of the simplex.
+    pub max_iters: u64,
+    /// Polishing restarts at most.
+    pub max_restarts: usize,
+    /// Samples kept for the coarse grid (the record is thinned above this).
+    pub grid_samples: usize,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        Self { b_max: 12.0, a_limit: 100.0, max_iters: 1000, max_restarts: 6, grid_samples: 3000 }
+    }
+}
+
+/// B values of the coarse grid (denser where the paper's canopies lie).
+const B_GRID: [f64; 17] =
+    [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 7.5, 9.5, 12.0];
+/// Points of the coarse grid in ln C.
+const C_GRID: usize = 28;
+/// Starts refined by Nelder–Mead.
+const STARTS: usize = 3;
+
+/// The box of the search.
+#[derive(Debug, Clone, Copy)]
+pub struct Box2 {
+    pub b: (f64, f64),
+    pub ln_c: (f64, f64),
+}
+
+/// Best point found.
+#[derive(Debug, Clone)]
+pub struct Found {
+    pub b: f64,
+    pub c: f64,
+    pub cost: f64,
+    pub evaluations: u64,
+}
+
+struct Outer<'a> {
+    data: &'a Prepared,
+    grid: &'a [f64],
+    a_limit: f64,
+    bounds: Box2,
+    error: &'a RefCell<Option<FitError>>,
+    evaluations: &'a Cell<u64>,
+}
+
+impl Outer<'_> {
+    fn eval(&self, b: f64, ln_c: f64) -> f64 {
+        self.evaluations.set(self.evaluations.get() + 1);
+        let cb = b.clamp(self.bounds.b.0, self.bounds.b.1);
+        let cc = ln_c.clamp(self.bounds.ln_c.0, self.bounds.ln_c.1);
+        let outside = (cb - b).abs() + (cc - ln_c).abs();
+        match inner::solve(self.data, cb, cc, self.grid, self.a_limit) {
+            Ok(i) => {
+                let cost = i.rss / self.data.syy;
+                if outside > 0.0 {
+                    2.0 + outside + cost
+                } else {
+                    cost
+                }
+            }
+            Err(e) => {
+                let mut slot = self.error.borrow_mut();
+                if slot.is_none() {
+                    *slot = Some(e);
+                }
+                1e10
+            }
+        }
+    }
+}
+
+impl CostFunction for Outer<'_> {
+    type Param = Vector2<f64>;
+    type Output = f64;
+    fn cost(&self, p: &Self::Param) -> Result<f64, argmin::core::Error> {
+        Ok(self.eval(p[0], p[1]))
+    }
+}
+
+fn check(error: &RefCell<Option<FitError>>) -> Result<(), FitError> {
+    match error.borrow_mut().take() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Search (B, C) for the least-squares optimum.
+pub fn search(full: &Prepared, thin: &Prepared, bounds: Box2, opts: &SearchOptions) -> Result<Found, FitError> {
+    let grid = inner::tau_grid();
+    let error = RefCell::new(None);
+    let evaluations = Cell::new(0);
+    let outer = |data| Outer { data, grid: &grid, a_limit: opts.a_limit, bounds, error: &error, evaluations: &evaluations };
+
+    // 1. Coarse grid on the thinned data.
+    let coarse = outer(thin);
+    let c_step = (bounds.ln_c.1 - bounds.ln_c.0) / (C_GRID - 1) as f64;
+    let bs: Vec<f64> = B_GRID.iter().copied().filter(|&b| b <= bounds.b.1).collect();
+    let mut points = Vec::with_capacity(bs.len() * C_GRID);
+    for (i, &b) in bs.iter().enumerate() {
+        for j in 0..C_GRID {
+            let ln_c = bounds.ln_c.0 + c_step * j as f64;
+            points.push((coarse.eval(b, ln_c), i, j));
+        }
+    }
+    check(&error)?;
+    points.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut starts: Vec<(usize, usize)> = Vec::new();
+    for &(_, i, j) in &points {
+        if starts.iter().all(|&(si, sj)| si.abs_diff(i) > 1 || sj.abs_diff(j) > 1) {
+            starts.push((i, j));
+            if starts.len() == STARTS {
+                break;
+            }
+        }
+    }
+
+    // 2. Nelder–Mead from each start on the full data.
+    let mut best: Option<(Vector2<f64>, f64)> = None;
+    for &(i, j) in &starts {
+        let x0 = Vector2::new(bs[i], bounds.ln_c.0 + c_step * j as f64);
+        let step = Vector2::new(0.25, 0.5 * c_step);
+        let (x, f) = nelder_mead(outer(full), x0, step, opts.max_iters, &error)?;
+        if best.as_ref().is_none_or(|b| f < b.1) {
+            best = Some((x, f));
+        }
+    }
+    let (mut x, mut f) = best.ok_or_else(|| FitError::Optimiser {
+        stage: "outer search".into(),
+        message: "the coarse grid produced no start".into(),
+    })?;
+
+    // 3. Polish: restart with a small simplex until the cost stops improving.
+    let mut improved = false;
+    for k in 0..opts.max_restarts {
+        let scale = 0.02 / (1u32 << k.min(20)) as f64;
+        let step = Vector2::new(scale, 0.5 * scale);
+        let (xn, fnew) = nelder_mead(outer(full), x, step, opts.max_iters, &error)?;
+        let gain = f - fnew;
+        if fnew < f {
+            (x, f) = (xn, fnew);
+        }
+        if gain <= 1e-12 * f.abs() {
+            improved = true;
+            break;
+        }
+    }
+    if !improved {
+        return Err(FitError::IterationLimit { stage: "outer polish (Nelder–Mead restarts)".into(), limit: opts.max_restarts as u64 });
+    }
+    let b = x[0].clamp(bounds.b.0, bounds.b.1);
+    let ln_c = x[1].clamp(bounds.ln_c.0, bounds.ln_c.1);
+    Ok(Found { b, c: ln_c.exp(), cost: f, evaluations: evaluations.get() })
+}
+
+fn nelder_mead(
+    problem: Outer<'_>,
+    x0: Vector2<f64>,
+    step: Vector2<f64>,
+    max_iters: u64,
+    error: &RefCell<Option<FitError>>,
+) -> Result<(Vector2<f64>, f64), FitError> {
+    let simplex = vec![x0, x0 + Vector2::new(step[0], 0.0), x0 + Vector2::new(0.0, step[1])];
+    let optimiser = |e: argmin::core::Error| FitError::Optimiser { stage: "outer search (Nelder–Mead)".into(), message: e.to_string() };
+    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-15).map_err(optimiser)?;
+    let res = Executor::new(problem, solver).configure(|s| s.max_iters(max_iters)).run().map_err(optimiser)?;
+    check(error)?;
+    let state = res.state();
+    if let TerminationStatus::Terminated(TerminationReason::MaxItersReached) = state.get_termination_status() {
+        return Err(FitError::IterationLimit { stage: "outer search (Nelder–Mead)".into(), limit: max_iters });
+    }
+    let x = state.get_best_param().copied().ok_or_else(|| FitError::Optimiser {
+        stage: "outer search (Nelder–Mead)".into(),
+        message: "no best point".into(),
+    })?;
+    Ok((x, state.get_best_cost()))
+}
