@@ -1,0 +1,420 @@
+//! Design constraints and their evaluation on a flight summary.
+//!
+//! Every constraint yields a *relative slack*: positive when it holds, negative when it is
+//! violated, continuous in the design variables wherever the flight is (the deployment
+//! constraint jumps where an event stops firing). The searches refine where the worst
+//! relative slack comes near zero, the optimiser penalises its negative part.
+use std::collections::BTreeMap;
+
+use paradyn_sim::model::{Action, Model};
+use paradyn_sim::units::Dimension;
+use paradyn_sim::Summary;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::error::{DesignError, Result};
+use crate::quantity::{parse_range, parse_value};
+
+/// Which impact velocity the limit applies to.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ImpactVelocityKind {
+    /// Ground-relative speed `|v|` at touchdown (includes wind drift): the default.
+    #[default]
+    Ground,
+    /// Rate of descent `−vh` at touchdown.
+    Vertical,
+}
+
+impl ImpactVelocityKind {
+    /// Words used in every output.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Ground => "ground-relative speed",
+            Self::Vertical => "vertical component (rate of descent)",
+        }
+    }
+
+    /// The impact velocity of this kind (m/s).
+    pub fn of(self, s: &Summary) -> f64 {
+        match self {
+            Self::Ground => s.impact.velocity,
+            Self::Vertical => s.impact.descent_rate,
+        }
+    }
+}
+
+/// A limit on the peak opening load of one parachute.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OpeningLoadLimit {
+    pub parachute: String,
+    /// Largest allowed peak opening load (N).
+    pub limit: f64,
+}
+
+/// The design constraints. An absent limit is not checked.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Constraints {
+    /// Largest allowed impact velocity (m/s), of kind `impact_velocity`.
+    pub max_impact_velocity: Option<f64>,
+    pub impact_velocity: ImpactVelocityKind,
+    /// Per-parachute peak opening load limits.
+    pub max_opening_load: Vec<OpeningLoadLimit>,
+    /// Largest allowed peak load factor `|a − g|/g` (g).
+    pub max_load_factor: Option<f64>,
+    /// Every deployment of the sequence must fire and start filling before impact (default true).
+    pub require_deployments: bool,
+}
+
+impl Default for Constraints {
+    fn default() -> Self {
+        Self {
+            max_impact_velocity: None,
+            impact_velocity: ImpactVelocityKind::Ground,
+            max_opening_load: Vec::new(),
+            max_load_factor: None,
+            require_deployments: true,
+        }
+    }
+}
+
+impl Constraints {
+    /// Check the limits against the model: known parachute names, positive finite limits.
+    pub fn check(&self, model: &Model) -> Result<()> {
+        let pos = |x: f64, path: &str| {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(DesignError::invalid(
+                    path,
+                    format!("must be positive and finite, found {x}"),
+                ))
+            }
+        };
+        if let Some(v) = self.max_impact_velocity {
+            pos(v, "max_impact_velocity")?;
+        }
+        if let Some(n) = self.max_load_factor {
+            pos(n, "max_load_factor")?;
+        }
+        for (i, l) in self.max_opening_load.iter().enumerate() {
+            if model.parachute_index(&l.parachute).is_none() {
+                let names: Vec<&str> = model.parachutes.iter().map(|p| p.name.as_str()).collect();
+                return Err(DesignError::invalid(
+                    format!("max_opening_load.{}", l.parachute),
+                    format!(
+                        "no parachute named {:?} (parachutes: {})",
+                        l.parachute,
+                        names.join(", ")
+                    ),
+                ));
+            }
+            if self.max_opening_load[..i]
+                .iter()
+                .any(|o| o.parachute == l.parachute)
+            {
+                return Err(DesignError::invalid(
+                    format!("max_opening_load.{}", l.parachute),
+                    "given twice",
+                ));
+            }
+            pos(l.limit, &format!("max_opening_load.{}", l.parachute))?;
+        }
+        Ok(())
+    }
+
+    /// True when nothing but (possibly) the deployments is constrained.
+    pub fn has_limits(&self) -> bool {
+        self.max_impact_velocity.is_some()
+            || !self.max_opening_load.is_empty()
+            || self.max_load_factor.is_some()
+    }
+}
+
+/// What a constraint limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstraintKind {
+    ImpactVelocity,
+    OpeningLoad,
+    LoadFactor,
+    /// A deployment must fire and its canopy start filling before impact.
+    Deployment,
+}
+
+/// One constraint evaluated on one flight.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConstraintValue {
+    /// `impact velocity (ground-relative speed)`, `opening load drag`, `load factor`,
+    /// `deployment drag`.
+    pub name: String,
+    pub kind: ConstraintKind,
+    /// The flown value in `unit`: speed (m/s), peak load (N), load factor (g), or for a
+    /// deployment the time from fill start to impact (s). `None`: the chute never deployed,
+    /// or (for a deployment) its event never fired.
+    pub value: Option<f64>,
+    /// The limit in `unit` (0 s for a deployment: a lower bound).
+    pub limit: f64,
+    pub unit: &'static str,
+    /// Distance to the limit in `unit`, positive when the constraint holds.
+    pub slack: Option<f64>,
+    /// Slack over the limit (for a deployment: in seconds; −1 when the event never fired).
+    pub relative_slack: f64,
+    pub satisfied: bool,
+    /// Set by the optimiser: the constraint is active at the optimum (relative slack < 1e-3).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub active: bool,
+}
+
+/// All constraints evaluated on one flight.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Evaluation {
+    pub feasible: bool,
+    /// The smallest relative slack (positive when feasible); +1 when nothing is constrained.
+    pub worst_slack: f64,
+    pub values: Vec<ConstraintValue>,
+}
+
+impl Evaluation {
+    /// Names of the violated constraints.
+    pub fn violated(&self) -> Vec<String> {
+        self.values
+            .iter()
+            .filter(|v| !v.satisfied)
+            .map(|v| v.name.clone())
+            .collect()
+    }
+
+    /// The constraint with the smallest relative slack.
+    pub fn worst(&self) -> Option<&ConstraintValue> {
+        self.values
+            .iter()
+            .min_by(|a, b| a.relative_slack.total_cmp(&b.relative_slack))
+    }
+
+    /// Sum of the negative parts of the relative slacks (0 when feasible).
+    pub fn violation(&self) -> f64 {
+        self.values.iter().map(|v| (-v.relative_slack).max(0.0)).sum()
+    }
+}
+
+/// Relative slack of a deployment whose event never fired.
+pub const NOT_FIRED_SLACK: f64 = -1.0;
+
+/// Evaluate `c` on the flight `s` of `model`.
+pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
+    let mut values = Vec::new();
+    if let Some(limit) = c.max_impact_velocity {
+        let v = c.impact_velocity.of(s);
+        values.push(upper(
+            format!("impact velocity ({})", c.impact_velocity.describe()),
+            ConstraintKind::ImpactVelocity,
+            Some(v),
+            limit,
+            "m/s",
+        ));
+    }
+    for l in &c.max_opening_load {
+        let load = s
+            .parachutes
+            .iter()
+            .find(|p| p.name == l.parachute)
+            .and_then(|p| p.peak_load);
+        values.push(upper(
+            format!("opening load {}", l.parachute),
+            ConstraintKind::OpeningLoad,
+            load,
+            l.limit,
+            "N",
+        ));
+    }
+    if let Some(limit) = c.max_load_factor {
+        values.push(upper(
+            "load factor".into(),
+            ConstraintKind::LoadFactor,
+            Some(s.peak_load_factor),
+            limit,
+            "g",
+        ));
+    }
+    if c.require_deployments {
+        for ev in &model.events {
+            for act in &ev.actions {
+                if let Action::Deploy {
+                    parachute,
+                    line_stretch_delay,
+                } = *act
+                {
+                    values.push(deployment(model, s, parachute, line_stretch_delay));
+                }
+            }
+        }
+    }
+    let worst_slack = values
+        .iter()
+        .map(|v| v.relative_slack)
+        .fold(f64::INFINITY, f64::min)
+        .min(1.0);
+    Evaluation {
+        feasible: values.iter().all(|v| v.satisfied),
+        worst_slack,
+        values,
+    }
+}
+
+fn upper(
+    name: String,
+    kind: ConstraintKind,
+    value: Option<f64>,
+    limit: f64,
+    unit: &'static str,
+) -> ConstraintValue {
+    // A chute that never opened carries no load: the load limit holds (its deployment
+    // constraint, if required, reports the failure).
+    let v = value.unwrap_or(0.0);
+    let slack = limit - v;
+    ConstraintValue {
+        name,
+        kind,
+        value,
+        limit,
+        unit,
+        slack: Some(slack),
+        relative_slack: slack / limit,
+        satisfied: v <= limit,
+        active: false,
+    }
+}
+
+fn deployment(model: &Model, s: &Summary, chute: usize, line_stretch_delay: f64) -> ConstraintValue {
+    let name = model.parachutes[chute].name.clone();
+    let rep = s.parachutes.get(chute);
+    let t_impact = s.impact.time;
+    let fill_start = rep.and_then(|r| {
+        r.fill_start_time
+            .or_else(|| r.deploy_time.map(|td| td + line_stretch_delay))
+    });
+    let (value, rel, ok) = match fill_start {
+        Some(ts) => {
+            let d = t_impact - ts;
+            (Some(d), d, d > 0.0)
+        }
+        None => (None, NOT_FIRED_SLACK, false),
+    };
+    ConstraintValue {
+        name: format!("deployment {name}"),
+        kind: ConstraintKind::Deployment,
+        value,
+        limit: 0.0,
+        unit: "s",
+        slack: value,
+        relative_slack: rel,
+        satisfied: ok,
+        active: false,
+    }
+}
+
+/// The `design` section of a scenario, as validated. Every field is optional; command-line
+/// flags win over it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DesignSection {
+    pub max_impact_velocity: Option<f64>,
+    pub impact_velocity: Option<ImpactVelocityKind>,
+    pub max_opening_load: Vec<OpeningLoadLimit>,
+    pub max_load_factor: Option<f64>,
+    pub require_deployments: Option<bool>,
+    /// Release-altitude search range (m).
+    pub altitude_range: Option<(f64, f64)>,
+    /// Search tolerance on the altitude (m).
+    pub tolerance: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDesign {
+    #[serde(default)]
+    max_impact_velocity: Option<Value>,
+    #[serde(default)]
+    impact_velocity: Option<ImpactVelocityKind>,
+    #[serde(default)]
+    max_opening_load: Option<BTreeMap<String, Value>>,
+    #[serde(default)]
+    max_load_factor: Option<f64>,
+    #[serde(default)]
+    require_deployments: Option<bool>,
+    #[serde(default)]
+    altitude_range: Option<String>,
+    #[serde(default)]
+    tolerance: Option<Value>,
+}
+
+impl DesignSection {
+    /// Read the scenario's `design` section (the JSON value of the `design` key). Errors name
+    /// the field as `design.max_opening_load.drag`.
+    ///
+    /// ```json
+    /// "design": {"max_impact_velocity": "7 m/s", "impact_velocity": "ground",
+    ///            "max_opening_load": {"drag": "45 kN"}, "max_load_factor": 60,
+    ///            "require_deployments": true, "altitude_range": "10 m..5000 m", "tolerance": "1 cm"}
+    /// ```
+    pub fn from_value(v: &Value, model: &Model) -> Result<Self> {
+        let raw: RawDesign = serde_path_to_error::deserialize(v.clone()).map_err(|e| {
+            let p = e.path().to_string();
+            let path = if p == "." {
+                "design".to_string()
+            } else {
+                format!("design.{p}")
+            };
+            let msg = e.inner().to_string();
+            let msg = match msg.rfind(" at line ") {
+                Some(i) => msg[..i].to_string(),
+                None => msg,
+            };
+            DesignError::invalid(path, msg)
+        })?;
+        let mut out = DesignSection {
+            impact_velocity: raw.impact_velocity,
+            require_deployments: raw.require_deployments,
+            ..Default::default()
+        };
+        if let Some(v) = &raw.max_impact_velocity {
+            out.max_impact_velocity =
+                Some(parse_value(v, Dimension::Velocity, "design.max_impact_velocity")?);
+        }
+        if let Some(map) = &raw.max_opening_load {
+            for (name, q) in map {
+                let path = format!("design.max_opening_load.{name}");
+                if model.parachute_index(name).is_none() {
+                    let names: Vec<&str> = model.parachutes.iter().map(|p| p.name.as_str()).collect();
+                    return Err(DesignError::invalid(
+                        path,
+                        format!("no parachute named {name:?} (parachutes: {})", names.join(", ")),
+                    ));
+                }
+                out.max_opening_load.push(OpeningLoadLimit {
+                    parachute: name.clone(),
+                    limit: parse_value(q, Dimension::Force, &path)?,
+                });
+            }
+        }
+        out.max_load_factor = raw.max_load_factor;
+        if let Some(r) = &raw.altitude_range {
+            out.altitude_range = Some(parse_range(r, Dimension::Length, "design.altitude_range")?);
+        }
+        if let Some(t) = &raw.tolerance {
+            out.tolerance = Some(parse_value(t, Dimension::Length, "design.tolerance")?);
+        }
+        let c = Constraints {
+            max_impact_velocity: out.max_impact_velocity,
+            impact_velocity: out.impact_velocity.unwrap_or_default(),
+            max_opening_load: out.max_opening_load.clone(),
+            max_load_factor: out.max_load_factor,
+            require_deployments: true,
+        };
+        c.check(model).map_err(|e| match e {
+            DesignError::Invalid { path, message } => DesignError::invalid(format!("design.{path}"), message),
+            other => other,
+        })?;
+        Ok(out)
+    }
+}
