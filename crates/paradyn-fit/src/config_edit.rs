@@ -52,7 +52,11 @@ impl Parser<'_> {
         let before = &self.s[..self.i.min(self.s.len())];
         let line = before.iter().filter(|&&c| c == b'\n').count() + 1;
         let column = before.iter().rev().take_while(|&&c| c != b'\n').count() + 1;
-        FitError::ConfigSyntax { line, column, message: message.to_string() }
+        FitError::ConfigSyntax {
+            line,
+            column,
+            message: message.to_string(),
+        }
     }
     fn ws(&mut self) {
         while self.i < self.s.len() && matches!(self.s[self.i], b' ' | b'\t' | b'\n' | b'\r') {
@@ -129,7 +133,8 @@ impl Parser<'_> {
                             self.i += 1;
                             let raw = std::str::from_utf8(&self.s[start..self.i])
                                 .map_err(|_| self.err("invalid UTF-8 in a string"))?;
-                            let text: String = serde_json_str(raw).ok_or_else(|| self.err("invalid string escape"))?;
+                            let text: String =
+                                serde_json_str(raw).ok_or_else(|| self.err("invalid string escape"))?;
                             return Ok(Node::String(text, (start, self.i)));
                         }
                         _ => self.i += 1,
@@ -138,12 +143,17 @@ impl Parser<'_> {
                 Err(self.err("unterminated string"))
             }
             Some(_) => {
-                while self.i < self.s.len() && !matches!(self.s[self.i], b',' | b'}' | b']' | b' ' | b'\t' | b'\n' | b'\r') {
+                while self.i < self.s.len()
+                    && !matches!(self.s[self.i], b',' | b'}' | b']' | b' ' | b'\t' | b'\n' | b'\r')
+                {
                     self.i += 1;
                 }
                 let tok = &self.s[start..self.i];
                 let ok = matches!(tok, b"true" | b"false" | b"null")
-                    || std::str::from_utf8(tok).ok().and_then(|t| t.parse::<f64>().ok()).is_some();
+                    || std::str::from_utf8(tok)
+                        .ok()
+                        .and_then(|t| t.parse::<f64>().ok())
+                        .is_some();
                 if tok.is_empty() || !ok {
                     self.i = start;
                     return Err(self.err("expected a JSON value"));
@@ -194,29 +204,50 @@ mod serde_json_lite {
 /// Shortest text that reads back as exactly `x` (valid JSON for finite x).
 fn number(x: f64) -> String {
     let s = format!("{x}");
-    if s.contains(['.', 'e', 'E']) { s } else { format!("{s}.0") }
+    if s.contains(['.', 'e', 'E']) {
+        s
+    } else {
+        format!("{s}.0")
+    }
 }
 
 /// Replace the `filling` constants of parachute `name` in the scenario `text`.
 pub fn set_filling(text: &str, name: &str, a: f64, b: f64, c: f64) -> Result<String, FitError> {
     for (k, v) in [("a", a), ("b", b), ("c", c)] {
         if !v.is_finite() {
-            return Err(FitError::ConfigField { path: format!("filling.{k}"), message: format!("the fitted value {v} is not finite") });
+            return Err(FitError::ConfigField {
+                path: format!("filling.{k}"),
+                message: format!("the fitted value {v} is not finite"),
+            });
         }
     }
-    let mut p = Parser { s: text.as_bytes(), i: 0 };
+    let mut p = Parser {
+        s: text.as_bytes(),
+        i: 0,
+    };
     let root = p.value(0)?;
     p.ws();
     if p.i != text.len() {
         return Err(p.err("unexpected text after the JSON value"));
     }
-    let field = |path: &str, message: String| FitError::ConfigField { path: path.to_string(), message };
-    let Node::Object(..) = root else {
-        return Err(field("(top level)", format!("expected an object, found {}", root.kind())));
+    let field = |path: &str, message: String| FitError::ConfigField {
+        path: path.to_string(),
+        message,
     };
-    let list = root.get("parachutes").ok_or_else(|| field("parachutes", "missing (expected an array of parachutes)".into()))?;
+    let Node::Object(..) = root else {
+        return Err(field(
+            "(top level)",
+            format!("expected an object, found {}", root.kind()),
+        ));
+    };
+    let list = root
+        .get("parachutes")
+        .ok_or_else(|| field("parachutes", "missing (expected an array of parachutes)".into()))?;
     let Node::Array(items, _) = list else {
-        return Err(field("parachutes", format!("expected an array, found {}", list.kind())));
+        return Err(field(
+            "parachutes",
+            format!("expected an array, found {}", list.kind()),
+        ));
     };
     let mut names = Vec::new();
     let mut found = None;
@@ -224,7 +255,10 @@ pub fn set_filling(text: &str, name: &str, a: f64, b: f64, c: f64) -> Result<Str
         if let Some(Node::String(n, _)) = item.get("name") {
             if n == name {
                 if found.is_some() {
-                    return Err(field(&format!("parachutes[{i}].name"), format!("a second parachute is named {name:?}")));
+                    return Err(field(
+                        &format!("parachutes[{i}].name"),
+                        format!("a second parachute is named {name:?}"),
+                    ));
                 }
                 found = Some(i);
             }
@@ -232,26 +266,53 @@ pub fn set_filling(text: &str, name: &str, a: f64, b: f64, c: f64) -> Result<Str
         }
     }
     let index = found.ok_or_else(|| {
-        field("parachutes", format!("no parachute named {name:?} (the file has: {})", names.join(", ")))
+        field(
+            "parachutes",
+            format!("no parachute named {name:?} (the file has: {})", names.join(", ")),
+        )
     })?;
     let path = format!("parachutes[{index}].filling");
-    let filling = items[index].get("filling").ok_or_else(|| field(&path, "missing (expected an object {\"a\", \"b\", \"c\"})".into()))?;
+    let filling = items[index]
+        .get("filling")
+        .ok_or_else(|| field(&path, "missing (expected an object {\"a\", \"b\", \"c\"})".into()))?;
     let Node::Object(..) = filling else {
-        return Err(field(&path, format!("expected an object, found {}", filling.kind())));
+        return Err(field(
+            &path,
+            format!("expected an object, found {}", filling.kind()),
+        ));
     };
     let mut edits: Vec<((usize, usize), String)> = Vec::new();
     let values = [("a", a), ("b", b), ("c", c)];
-    if values.iter().all(|(k, _)| matches!(filling.get(k), Some(Node::Other(_)))) {
+    if values
+        .iter()
+        .all(|(k, _)| matches!(filling.get(k), Some(Node::Other(_))))
+    {
         for (k, v) in values {
             if let Some(node) = filling.get(k) {
                 edits.push((node.span(), number(v)));
             }
         }
     } else {
-        if let Some((k, node)) = values.iter().find_map(|(k, _)| filling.get(k).filter(|n| !matches!(n, Node::Other(_))).map(|n| (k, n))) {
-            return Err(field(&format!("{path}.{k}"), format!("expected a number, found {}", node.kind())));
+        if let Some((k, node)) = values.iter().find_map(|(k, _)| {
+            filling
+                .get(k)
+                .filter(|n| !matches!(n, Node::Other(_)))
+                .map(|n| (k, n))
+        }) {
+            return Err(field(
+                &format!("{path}.{k}"),
+                format!("expected a number, found {}", node.kind()),
+            ));
         }
-        edits.push((filling.span(), format!("{{\"a\": {}, \"b\": {}, \"c\": {}}}", number(a), number(b), number(c))));
+        edits.push((
+            filling.span(),
+            format!(
+                "{{\"a\": {}, \"b\": {}, \"c\": {}}}",
+                number(a),
+                number(b),
+                number(c)
+            ),
+        ));
     }
     edits.sort_by_key(|e| std::cmp::Reverse(e.0 .0));
     let mut out = text.to_string();
@@ -259,7 +320,10 @@ pub fn set_filling(text: &str, name: &str, a: f64, b: f64, c: f64) -> Result<Str
         out.replace_range(s..e, &new);
     }
     // Re-read: still JSON, and the block holds exactly the new values.
-    let mut check = Parser { s: out.as_bytes(), i: 0 };
+    let mut check = Parser {
+        s: out.as_bytes(),
+        i: 0,
+    };
     let root = check.value(0)?;
     let ok = match root.get("parachutes") {
         Some(Node::Array(items, _)) => items.get(index).and_then(|p| p.get("filling")).is_some_and(|f| {
@@ -273,7 +337,10 @@ pub fn set_filling(text: &str, name: &str, a: f64, b: f64, c: f64) -> Result<Str
         _ => false,
     };
     if !ok {
-        return Err(field(&path, "internal check failed: the edited file does not read back".into()));
+        return Err(field(
+            &path,
+            "internal check failed: the edited file does not read back".into(),
+        ));
     }
     Ok(out)
 }
@@ -304,28 +371,55 @@ mod tests {
     #[test]
     fn edits_only_the_three_numbers() {
         let out = set_filling(SCENARIO, "drag", 0.97, 3.1, 2.05).unwrap();
-        let expected = SCENARIO.replacen("\"a\": 1,\n        \"b\": 3,\n        \"c\": 2", "\"a\": 0.97,\n        \"b\": 3.1,\n        \"c\": 2.05", 1);
+        let expected = SCENARIO.replacen(
+            "\"a\": 1,\n        \"b\": 3,\n        \"c\": 2",
+            "\"a\": 0.97,\n        \"b\": 3.1,\n        \"c\": 2.05",
+            1,
+        );
         assert_eq!(out, expected);
         let out = set_filling(SCENARIO, "pilot", 1.0, 2.0, 5.5).unwrap();
-        assert!(out.contains(r#""filling": { "a": 1.0, "b": 2.0, "c": 5.5 }"#), "{out}");
+        assert!(
+            out.contains(r#""filling": { "a": 1.0, "b": 2.0, "c": 5.5 }"#),
+            "{out}"
+        );
     }
 
     #[test]
     fn replaces_an_incomplete_block_whole() {
         let text = r#"{"parachutes": [{"name": "drag", "filling": {"a": 1}}]}"#;
         let out = set_filling(text, "drag", 0.5, 2.5, 3.0).unwrap();
-        assert_eq!(out, r#"{"parachutes": [{"name": "drag", "filling": {"a": 0.5, "b": 2.5, "c": 3.0}}]}"#);
+        assert_eq!(
+            out,
+            r#"{"parachutes": [{"name": "drag", "filling": {"a": 0.5, "b": 2.5, "c": 3.0}}]}"#
+        );
     }
 
     #[test]
     fn errors_name_the_field() {
-        let e = set_filling(SCENARIO, "main", 1.0, 2.0, 3.0).unwrap_err().to_string();
-        assert!(e.contains("parachutes") && e.contains("main") && e.contains("pilot, drag"), "{e}");
-        let e = set_filling(r#"{"parachutes": [{"name": "drag"}]}"#, "drag", 1.0, 2.0, 3.0).unwrap_err().to_string();
+        let e = set_filling(SCENARIO, "main", 1.0, 2.0, 3.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("parachutes") && e.contains("main") && e.contains("pilot, drag"),
+            "{e}"
+        );
+        let e = set_filling(r#"{"parachutes": [{"name": "drag"}]}"#, "drag", 1.0, 2.0, 3.0)
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("parachutes[0].filling: missing"), "{e}");
-        let e = set_filling(r#"{"parachutes": [{"name": "drag", "filling": {"a": "x", "b": 1}}]}"#, "drag", 1.0, 2.0, 3.0).unwrap_err().to_string();
+        let e = set_filling(
+            r#"{"parachutes": [{"name": "drag", "filling": {"a": "x", "b": 1}}]}"#,
+            "drag",
+            1.0,
+            2.0,
+            3.0,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("parachutes[0].filling.a: expected a number"), "{e}");
-        let e = set_filling("{\"parachutes\": [\n  {\"name\": }]}", "drag", 1.0, 2.0, 3.0).unwrap_err().to_string();
+        let e = set_filling("{\"parachutes\": [\n  {\"name\": }]}", "drag", 1.0, 2.0, 3.0)
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("line 2, column"), "{e}");
         assert!(set_filling("", "drag", 1.0, 2.0, 3.0).is_err());
         assert!(set_filling("{} x", "drag", 1.0, 2.0, 3.0).is_err());

@@ -19,18 +19,37 @@ pub enum FitError {
     BadHeader { column: String, message: String },
     /// A cell that must hold a number does not.
     #[error("line {line}, column `{column}`: not a number: {value:?}")]
-    NotANumber { line: u64, column: String, value: String },
+    NotANumber {
+        line: u64,
+        column: String,
+        value: String,
+    },
     /// A cell holds NaN or an infinity.
     #[error("line {line}, column `{column}`: value is not finite: {value:?}")]
-    NotFinite { line: u64, column: String, value: String },
+    NotFinite {
+        line: u64,
+        column: String,
+        value: String,
+    },
     /// A number is outside its physical range (negative time, non-positive speed, ...).
     #[error("line {line}, column `{column}`: {value} is out of range: expected {expected}")]
-    OutOfRange { line: u64, column: String, value: f64, expected: String },
+    OutOfRange {
+        line: u64,
+        column: String,
+        value: f64,
+        expected: String,
+    },
     /// Time decreases between two consecutive samples of one run.
     #[error(
         "line {line}, column `time`: run `{run}` goes back in time ({time} s after {previous} s on line {previous_line})"
     )]
-    TimeBackwards { line: u64, run: String, time: f64, previous: f64, previous_line: u64 },
+    TimeBackwards {
+        line: u64,
+        run: String,
+        time: f64,
+        previous: f64,
+        previous_line: u64,
+    },
     /// A per-run constant (`velocity`, `canopy_area`, `full_drag_area`) changes within a run.
     #[error(
         "line {line}, column `{column}`: run `{run}` changes {column} from {first} (line {first_line}) to {value}; it must be constant within a run"
@@ -47,7 +66,12 @@ pub enum FitError {
     #[error(
         "line {line}, column `run`: run `{run}` has {count} samples after the start of filling (time > 0); at least {needed} are needed"
     )]
-    TooFewSamples { line: u64, run: String, count: usize, needed: usize },
+    TooFewSamples {
+        line: u64,
+        run: String,
+        count: usize,
+        needed: usize,
+    },
     /// The interior-point solver did not reach a solution of the inner QP.
     #[error("inner least-squares QP: clarabel stopped with status {status}")]
     Solver { status: String },
@@ -62,7 +86,11 @@ pub enum FitError {
     NonPositiveFullDragArea { run: String, value: f64 },
     /// `--write-config`: the scenario text is not valid JSON.
     #[error("line {line}, column {column}: invalid JSON: {message}")]
-    ConfigSyntax { line: usize, column: usize, message: String },
+    ConfigSyntax {
+        line: usize,
+        column: usize,
+        message: String,
+    },
     /// `--write-config`: a field the edit needs is missing or has the wrong type.
     #[error("{path}: {message}")]
     ConfigField { path: String, message: String },

@@ -103,7 +103,12 @@ impl Prepared {
                         y.push(d);
                     }
                 }
-                PreparedRun { log_scaled_time: lt, y, syy, full: r.full_drag_area }
+                PreparedRun {
+                    log_scaled_time: lt,
+                    y,
+                    syy,
+                    full: r.full_drag_area,
+                }
             })
             .collect();
         let syy = runs.iter().map(|r| r.syy).sum();
@@ -143,7 +148,10 @@ impl Sums {
     }
     /// ⟨y, f⟩ and ⟨f, f⟩ for f = g + A·h.
     fn yf_ff(&self, a: f64) -> (f64, f64) {
-        (self.syg + a * self.syh, self.sgg + 2.0 * a * self.sgh + a * a * self.shh)
+        (
+            self.syg + a * self.syh,
+            self.sgg + 2.0 * a * self.sgh + a * a * self.shh,
+        )
     }
     /// RSS of the run at (A, D).
     pub fn rss(&self, syy: f64, a: f64, d: f64) -> f64 {
@@ -194,7 +202,12 @@ pub fn solve(data: &Prepared, b: f64, ln_c: f64, grid: &[f64], a_limit: f64) -> 
         .zip(&sums)
         .map(|(r, s)| r.full.unwrap_or_else(|| s.best_d(a)))
         .collect();
-    Ok(Inner { a, rss: psi(a).max(0.0), d, a_range: (lo, hi) })
+    Ok(Inner {
+        a,
+        rss: psi(a).max(0.0),
+        d,
+        a_range: (lo, hi),
+    })
 }
 
 /// Every (CdS)₀ known: RSS(A) = const + q·A + ½·P·A², the QP of A under the physical
@@ -272,7 +285,11 @@ fn brent(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, x0: f64, f0: f64) -> R
             e = if x >= xm { a - x } else { b - x };
             d = GOLD * e;
         }
-        let u = if d.abs() >= tol1 { x + d } else { x + tol1.copysign(d) };
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else {
+            x + tol1.copysign(d)
+        };
         let fu = f(u);
         if fu <= fx {
             if u >= x {
@@ -297,7 +314,10 @@ fn brent(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, x0: f64, f0: f64) -> R
             }
         }
     }
-    Err(FitError::IterationLimit { stage: "inner line search over A (Brent)".into(), limit: BRENT_MAX_ITER as u64 })
+    Err(FitError::IterationLimit {
+        stage: "inner line search over A (Brent)".into(),
+        limit: BRENT_MAX_ITER as u64,
+    })
 }
 
 #[cfg(test)]
@@ -311,7 +331,7 @@ mod tests {
         // B > 2: A ≤ 1 (up to the grid's first point), A ≥ −2/(B − 2).
         let (lo, hi) = feasible_a(3.0, &grid, 100.0);
         assert!((lo + 2.0).abs() < 1e-9, "{lo}");
-        assert!(hi >= 1.0 && hi < 1.001, "{hi}");
+        assert!((1.0..1.001).contains(&hi), "{hi}");
         // B < 2: 0 ≤ A ≤ 2/(2 − B) (slightly below 0 allowed: the grid starts at 1e-4).
         let (lo, hi) = feasible_a(1.5, &grid, 100.0);
         assert!(lo <= 0.0 && lo > -0.02 && (hi - 4.0).abs() < 1e-9, "{lo} {hi}");

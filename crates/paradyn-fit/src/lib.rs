@@ -16,6 +16,7 @@
 //!   (CdS)₀ is given the cost is quadratic in A: a clarabel QP with those constraints. When
 //!   some are unknown, each D_r ≥ 0 has a closed form for fixed A, so the cost becomes a
 //!   function of A alone, minimised globally (scan + Brent) on the interval.
+//!
 //! The result is therefore the least-squares optimum among physical curves over the box
 //! `1 ≤ B ≤ b_max`, `c_lo ≤ C ≤ c_hi`, `|A| ≤ a_limit`. The reported (CdS)₀ are re-solved at
 //! the optimum as a clarabel QP (`D ≥ 0`), a check on the closed form.
@@ -36,9 +37,12 @@ pub use error::FitError;
 pub use record::{parse_csv, Record, Run};
 pub use search::SearchOptions;
 
-/// Largest |correlation| between two of A, B, C before the verdict says the data cannot
+/// |Correlation| between two of A, B, C above which the verdict says the data cannot
 /// separate them.
-pub const CORRELATION_LIMIT: f64 = 0.99;
+pub const CORRELATION_LIMIT: f64 = 0.999;
+/// |Correlation| above which the verdict notes a strong trade-off (the intervals already
+/// carry it).
+pub const CORRELATION_NOTE: f64 = 0.98;
 
 /// Fit of one run.
 #[derive(Debug, Clone, Serialize)]
@@ -127,7 +131,11 @@ pub struct Residual {
 impl FitResult {
     /// The fitted constants as the simulator takes them.
     pub fn constants(&self) -> paradyn_sim::filling::FillingConstants {
-        paradyn_sim::filling::FillingConstants { a: self.a, b: self.b, c: self.c }
+        paradyn_sim::filling::FillingConstants {
+            a: self.a,
+            b: self.b,
+            c: self.c,
+        }
     }
 
     /// Residuals of every sample of `record` (the record that was fitted).
@@ -199,7 +207,10 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
     let stride = n.div_ceil(opts.grid_samples.max(1)).max(1);
     let thin = inner::Prepared::new(record, stride);
     let (c_lo, c_hi) = c_box(record);
-    let bounds = search::Box2 { b: (1.0, opts.b_max), ln_c: (c_lo.ln(), c_hi.ln()) };
+    let bounds = search::Box2 {
+        b: (1.0, opts.b_max),
+        ln_c: (c_lo.ln(), c_hi.ln()),
+    };
     let found = search::search(&full, &thin, bounds, opts)?;
     let (b, c) = (found.b, found.c);
     let grid = inner::tau_grid();
@@ -212,7 +223,9 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
 
     let cov = stats::covariance(record, a, b, c, &d, &fitted);
     let t = stats::t975(cov.dof);
-    let se: Vec<f64> = (0..cov.cov.nrows()).map(|i| cov.cov[(i, i)].max(0.0).sqrt()).collect();
+    let se: Vec<f64> = (0..cov.cov.nrows())
+        .map(|i| cov.cov[(i, i)].max(0.0).sqrt())
+        .collect();
     let clip = |v: f64, h: f64, lo: f64, hi: f64| -> ([f64; 2], bool) {
         let (l, u) = (v - t * h, v + t * h);
         let clipped = !(l.is_finite() && u.is_finite()) || l < lo || u > hi;
@@ -221,9 +234,31 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         ([l.min(v), u.max(v)], clipped)
     };
     let a_box = (-opts.a_limit, opts.a_limit);
-    let (ci_a, clip_a) = clip(a, se[0], a_box.0, a_box.1);
-    let (ci_b, clip_b) = clip(b, se[1], 1.0, opts.b_max);
+    let (mut ci_a, mut clip_a) = clip(a, se[0], a_box.0, a_box.1);
+    let (mut ci_b, mut clip_b) = clip(b, se[1], 1.0, opts.b_max);
     let (ci_c, clip_c) = clip(c, se[2], 0.0, f64::INFINITY);
+
+    // The Jacobian sees one point of the optimum; the family has a whole curve of equal
+    // fits, S* = τ² (B = 2 with any A, or A = 0 with any B). Profile it: if the best τ² fit
+    // (over C) is inside the 95 % region, neither A nor B is determined.
+    let rho_factor = if cov.rho > 0.0 {
+        (1.0 + cov.rho) / (1.0 - cov.rho)
+    } else {
+        1.0
+    };
+    let threshold = t * t * best.rss / cov.dof as f64 * rho_factor;
+    let tau2 =
+        |ln_c: f64| inner::solve(&full, 2.0, ln_c, &grid, opts.a_limit).map_or(f64::INFINITY, |i| i.rss);
+    let ln_c = c.ln();
+    let at = inner::minimise_on_interval(&tau2, ln_c - 0.7, ln_c + 0.7)?;
+    let tau2_rss = tau2(at);
+    let tau2_consistent = tau2_rss - best.rss <= threshold;
+    if tau2_consistent {
+        ci_a = [a_box.0, a_box.1];
+        ci_b = [1.0, opts.b_max];
+        clip_a = true;
+        clip_b = true;
+    }
 
     // Per-run and overall quality.
     let mut runs = Vec::with_capacity(record.runs.len());
@@ -265,7 +300,11 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
     }
     let nf = n as f64;
     let sst_all = syy - sy * sy / nf;
-    let r_squared = if sst_all > 0.0 { 1.0 - rss_all / sst_all } else { f64::NAN };
+    let r_squared = if sst_all > 0.0 {
+        1.0 - rss_all / sst_all
+    } else {
+        f64::NAN
+    };
     let mut correlation = [[0.0; 3]; 3];
     for (i, row) in correlation.iter_mut().enumerate() {
         for (j, v) in row.iter_mut().enumerate() {
@@ -273,7 +312,8 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         }
     }
     let near = |x: f64| (a - x).abs() <= 1e-7 * (1.0 + a.abs());
-    let a_at_limit = (near(best.a_range.0) && best.a_range.0 > a_box.0) || (near(best.a_range.1) && best.a_range.1 < a_box.1);
+    let a_at_limit = (near(best.a_range.0) && best.a_range.0 > a_box.0)
+        || (near(best.a_range.1) && best.a_range.1 < a_box.1);
 
     let mut result = FitResult {
         a,
@@ -285,7 +325,11 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         rss: rss_all,
         samples: n,
         parameters: cov.cov.nrows(),
-        confidence_95: Intervals { a: ci_a, b: ci_b, c: ci_c },
+        confidence_95: Intervals {
+            a: ci_a,
+            b: ci_b,
+            c: ci_c,
+        },
         standard_error: [se[0], se[1], se[2]],
         correlation,
         residual_autocorrelation: cov.rho,
@@ -300,7 +344,14 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
             evaluations: found.evaluations,
         },
     };
-    verdict(&mut result, [clip_a, clip_b, clip_c], (c_lo, c_hi), opts, cov.conditioning);
+    verdict(
+        &mut result,
+        [clip_a, clip_b, clip_c],
+        (c_lo, c_hi),
+        opts,
+        cov.conditioning,
+        tau2_consistent,
+    );
     Ok(result)
 }
 
@@ -312,7 +363,9 @@ fn final_full_drag_areas(
     c: f64,
     closed_form: &[f64],
 ) -> Result<Vec<f64>, FitError> {
-    let unknown: Vec<usize> = (0..record.runs.len()).filter(|&r| record.runs[r].full_drag_area.is_none()).collect();
+    let unknown: Vec<usize> = (0..record.runs.len())
+        .filter(|&r| record.runs[r].full_drag_area.is_none())
+        .collect();
     let mut d = closed_form.to_vec();
     if unknown.is_empty() {
         return Ok(d);
@@ -336,8 +389,11 @@ fn final_full_drag_areas(
         let v = x[i];
         // The QP and the closed form must agree; a clarabel value at the bound is ≈1e-10.
         let cf = closed_form[r];
-        if !(v > 1e-8 * cf.abs().max(1.0)) || cf <= 0.0 {
-            return Err(FitError::NonPositiveFullDragArea { run: record.runs[r].name.clone(), value: v.max(cf) });
+        if v.is_nan() || v <= 1e-8 * cf.abs().max(1.0) || cf <= 0.0 {
+            return Err(FitError::NonPositiveFullDragArea {
+                run: record.runs[r].name.clone(),
+                value: v.max(cf),
+            });
         }
         // Keep the exact closed form (clarabel agrees to its tolerance).
         d[r] = if (v - cf).abs() <= 1e-6 * cf { cf } else { v };
@@ -345,7 +401,14 @@ fn final_full_drag_areas(
     Ok(d)
 }
 
-fn verdict(res: &mut FitResult, clipped: [bool; 3], c_box: (f64, f64), opts: &SearchOptions, conditioning: f64) {
+fn verdict(
+    res: &mut FitResult,
+    clipped: [bool; 3],
+    c_box: (f64, f64),
+    opts: &SearchOptions,
+    conditioning: f64,
+    tau2_consistent: bool,
+) {
     let names = ["A", "B", "C"];
     let mut v = Vec::new();
     let mut bad = Vec::new();
@@ -370,9 +433,10 @@ fn verdict(res: &mut FitResult, clipped: [bool; 3], c_box: (f64, f64), opts: &Se
             }
         }
     }
-    let degenerate_ab = (res.confidence_95.b[0] <= 2.0 && 2.0 <= res.confidence_95.b[1] && bad.contains(&0))
+    let degenerate_ab = tau2_consistent
+        || (res.confidence_95.b[0] <= 2.0 && 2.0 <= res.confidence_95.b[1] && bad.contains(&0))
         || (res.confidence_95.a[0] <= 0.0 && 0.0 <= res.confidence_95.a[1] && bad.contains(&1));
-    res.identifiable = bad.is_empty() && pairs.is_empty() && conditioning > 1e-12;
+    res.identifiable = bad.is_empty() && pairs.is_empty() && conditioning > 1e-12 && !tau2_consistent;
     if res.identifiable {
         v.push(format!(
             "A, B and C are determined by the data: A = {:.4} [{:.4}, {:.4}], B = {:.4} [{:.4}, {:.4}], C = {:.4} [{:.4}, {:.4}] (95 %)",
@@ -399,7 +463,22 @@ fn verdict(res: &mut FitResult, clipped: [bool; 3], c_box: (f64, f64), opts: &Se
             );
         }
         if conditioning <= 1e-12 {
-            v.push("the least-squares problem is singular in some direction (conditioning below 1e-12)".into());
+            v.push(
+                "the least-squares problem is singular in some direction (conditioning below 1e-12)".into(),
+            );
+        }
+    }
+    if res.identifiable {
+        for i in 0..3 {
+            for j in i + 1..3 {
+                let r = res.correlation[i][j];
+                if r.abs() > CORRELATION_NOTE {
+                    v.push(format!(
+                        "{} and {} are strongly correlated (correlation {r:+.4}); the intervals above include that trade-off",
+                        names[i], names[j]
+                    ));
+                }
+            }
         }
     }
     if res.a_at_physical_limit {
@@ -409,10 +488,16 @@ fn verdict(res: &mut FitResult, clipped: [bool; 3], c_box: (f64, f64), opts: &Se
         ));
     }
     if (res.b - 1.0).abs() < 1e-9 || (res.b - opts.b_max).abs() < 1e-9 {
-        v.push(format!("B = {:.4} is at the edge of the search range [1, {}]", res.b, opts.b_max));
+        v.push(format!(
+            "B = {:.4} is at the edge of the search range [1, {}]",
+            res.b, opts.b_max
+        ));
     }
     if (res.c - c_box.0).abs() <= 1e-9 * c_box.0 || (res.c - c_box.1).abs() <= 1e-9 * c_box.1 {
-        v.push(format!("C = {:.4} is at the edge of the search range [{:.4}, {:.4}]", res.c, c_box.0, c_box.1));
+        v.push(format!(
+            "C = {:.4} is at the edge of the search range [{:.4}, {:.4}]",
+            res.c, c_box.0, c_box.1
+        ));
     }
     if res.r_squared < 0.98 {
         v.push(format!(

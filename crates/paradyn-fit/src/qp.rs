@@ -1,9 +1,7 @@
 //! A small dense wrapper around clarabel for the inner least-squares QPs:
 //! minimise `½ xᵀ P x + qᵀ x` subject to `G x ≤ h`.
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-};
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 
 use crate::error::FitError;
 
@@ -50,10 +48,13 @@ pub fn solve(p: &[f64], q: &[f64], g: &[f64], h: &[f64]) -> Result<Vec<f64>, Fit
         .tol_gap_rel(1e-10)
         .tol_feas(1e-10)
         .build()
-        .map_err(|e| FitError::Solver { status: format!("bad settings: {e}") })?;
+        .map_err(|e| FitError::Solver {
+            status: format!("bad settings: {e}"),
+        })?;
     let cones = [NonnegativeConeT(m)];
-    let mut solver = DefaultSolver::new(&pm, q, &gm, h, &cones, settings)
-        .map_err(|e| FitError::Solver { status: format!("setup failed: {e}") })?;
+    let mut solver = DefaultSolver::new(&pm, q, &gm, h, &cones, settings).map_err(|e| FitError::Solver {
+        status: format!("setup failed: {e}"),
+    })?;
     solver.solve();
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
@@ -61,7 +62,9 @@ pub fn solve(p: &[f64], q: &[f64], g: &[f64], h: &[f64]) -> Result<Vec<f64>, Fit
             stage: "inner least-squares QP (clarabel)".into(),
             limit: u64::from(QP_MAX_ITER),
         }),
-        other => Err(FitError::Solver { status: format!("{other:?}") }),
+        other => Err(FitError::Solver {
+            status: format!("{other:?}"),
+        }),
     }
 }
 

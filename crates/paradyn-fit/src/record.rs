@@ -101,12 +101,14 @@ fn columns(header: &csv::StringRecord) -> Result<Columns, FitError> {
     let q = index.get("dynamic_pressure").copied();
     let measurement = match (drag, force, q) {
         (Some(d), None, None) => Measurement::DragArea(d),
-        (None, Some(f), Some(q)) => Measurement::ForceOverQ { force: f, dynamic_pressure: q },
+        (None, Some(f), Some(q)) => Measurement::ForceOverQ {
+            force: f,
+            dynamic_pressure: q,
+        },
         (Some(_), _, _) => {
             return Err(FitError::BadHeader {
                 column: "drag_area".into(),
-                message: "give either `drag_area` or `force` with `dynamic_pressure`, not both"
-                    .into(),
+                message: "give either `drag_area` or `force` with `dynamic_pressure`, not both".into(),
             })
         }
         (None, Some(_), None) => {
@@ -118,8 +120,7 @@ fn columns(header: &csv::StringRecord) -> Result<Columns, FitError> {
         (None, None, Some(_)) => {
             return Err(FitError::MissingColumn {
                 column: "force".into(),
-                expected: "N, needed with `dynamic_pressure` (drag area = force / dynamic_pressure)"
-                    .into(),
+                expected: "N, needed with `dynamic_pressure` (drag area = force / dynamic_pressure)".into(),
             })
         }
         (None, None, None) => {
@@ -154,7 +155,11 @@ fn number(row: &csv::StringRecord, i: usize, line: u64, column: &str) -> Result<
         value: text.to_string(),
     })?;
     if !v.is_finite() {
-        return Err(FitError::NotFinite { line, column: column.to_string(), value: text.to_string() });
+        return Err(FitError::NotFinite {
+            line,
+            column: column.to_string(),
+            value: text.to_string(),
+        });
     }
     Ok(v)
 }
@@ -181,13 +186,7 @@ struct RunState {
     first_line: u64,
 }
 
-fn same(
-    column: &str,
-    run: &str,
-    first: (f64, u64),
-    value: f64,
-    line: u64,
-) -> Result<(), FitError> {
+fn same(column: &str, run: &str, first: (f64, u64), value: f64, line: u64) -> Result<(), FitError> {
     if value == first.0 {
         Ok(())
     } else {
@@ -209,12 +208,12 @@ pub fn parse_csv<R: Read>(reader: R) -> Result<Record, FitError> {
         .trim(csv::Trim::All)
         .flexible(false)
         .from_reader(reader);
-    let header = rdr
-        .headers()
-        .map_err(|e| csv_error(&e))?
-        .clone();
+    let header = rdr.headers().map_err(|e| csv_error(&e))?.clone();
     if header.is_empty() || header.iter().all(str::is_empty) {
-        return Err(FitError::Empty { line: 1, message: "no header line".into() });
+        return Err(FitError::Empty {
+            line: 1,
+            message: "no header line".into(),
+        });
     }
     let cols = columns(&header)?;
     let mut runs: Vec<Run> = Vec::new();
@@ -244,12 +243,24 @@ pub fn parse_csv<R: Read>(reader: R) -> Result<Record, FitError> {
                 expected: "time ≥ 0 s since the start of filling".into(),
             });
         }
-        let velocity = positive(number(&row, cols.velocity, line, "velocity")?, line, "velocity", "m/s")?;
-        let canopy_area =
-            positive(number(&row, cols.canopy_area, line, "canopy_area")?, line, "canopy_area", "m²")?;
+        let velocity = positive(
+            number(&row, cols.velocity, line, "velocity")?,
+            line,
+            "velocity",
+            "m/s",
+        )?;
+        let canopy_area = positive(
+            number(&row, cols.canopy_area, line, "canopy_area")?,
+            line,
+            "canopy_area",
+            "m²",
+        )?;
         let drag_area = match cols.measurement {
             Measurement::DragArea(i) => number(&row, i, line, "drag_area")?,
-            Measurement::ForceOverQ { force, dynamic_pressure } => {
+            Measurement::ForceOverQ {
+                force,
+                dynamic_pressure,
+            } => {
                 let f = number(&row, force, line, "force")?;
                 let q = positive(
                     number(&row, dynamic_pressure, line, "dynamic_pressure")?,
@@ -261,7 +272,12 @@ pub fn parse_csv<R: Read>(reader: R) -> Result<Record, FitError> {
             }
         };
         let full = match cols.full_drag_area {
-            Some(i) => Some(positive(number(&row, i, line, "full_drag_area")?, line, "full_drag_area", "m²")?),
+            Some(i) => Some(positive(
+                number(&row, i, line, "full_drag_area")?,
+                line,
+                "full_drag_area",
+                "m²",
+            )?),
             None => None,
         };
         let state = match states.get(name) {
@@ -313,7 +329,10 @@ pub fn parse_csv<R: Read>(reader: R) -> Result<Record, FitError> {
         run.lines.push(line);
     }
     if runs.is_empty() {
-        return Err(FitError::Empty { line: 2, message: "the file has a header but no data rows".into() });
+        return Err(FitError::Empty {
+            line: 2,
+            message: "the file has a header but no data rows".into(),
+        });
     }
     for run in &runs {
         let count = run.time.iter().filter(|&&t| t > 0.0).count();
@@ -333,7 +352,9 @@ pub fn parse_csv<R: Read>(reader: R) -> Result<Record, FitError> {
 fn csv_error(e: &csv::Error) -> FitError {
     let line = e.position().map_or(0, csv::Position::line);
     let message = match e.kind() {
-        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => {
             format!("this row has {len} fields, the header has {expected_len}")
         }
         csv::ErrorKind::Utf8 { .. } => "the text is not valid UTF-8".to_string(),
@@ -349,7 +370,9 @@ mod tests {
     const HEAD: &str = "run,time,drag_area,velocity,canopy_area\n";
 
     fn rows(n: usize, run: &str) -> String {
-        (0..n).map(|i| format!("{run},{},{},30,40.5\n", i as f64 * 0.1, i as f64)).collect()
+        (0..n)
+            .map(|i| format!("{run},{},{},30,40.5\n", i as f64 * 0.1, i as f64))
+            .collect()
     }
 
     fn err(text: &str) -> FitError {
@@ -389,17 +412,37 @@ mod tests {
         let bad = format!("{HEAD}{}r,abc,1,30,40.5\n", rows(3, "r"));
         assert!(matches!(err(&bad), FitError::NotANumber { line: 5, ref column, .. } if column == "time"));
         let nan = format!("{HEAD}{}r,1,NaN,30,40.5\n", rows(3, "r"));
-        assert!(matches!(err(&nan), FitError::NotFinite { line: 5, ref column, .. } if column == "drag_area"));
+        assert!(
+            matches!(err(&nan), FitError::NotFinite { line: 5, ref column, .. } if column == "drag_area")
+        );
         let neg = format!("{HEAD}r,-0.1,1,30,40.5\n");
         assert!(matches!(err(&neg), FitError::OutOfRange { line: 2, ref column, .. } if column == "time"));
         let back = format!("{HEAD}{}r,0.05,1,30,40.5\n", rows(3, "r"));
-        assert!(matches!(err(&back), FitError::TimeBackwards { line: 5, previous_line: 4, .. }));
+        assert!(matches!(
+            err(&back),
+            FitError::TimeBackwards {
+                line: 5,
+                previous_line: 4,
+                ..
+            }
+        ));
         let few = format!("{HEAD}{}", rows(3, "r"));
-        assert!(matches!(err(&few), FitError::TooFewSamples { line: 2, count: 2, .. }));
+        assert!(matches!(
+            err(&few),
+            FitError::TooFewSamples {
+                line: 2,
+                count: 2,
+                ..
+            }
+        ));
         let speed = format!("{HEAD}{}r,1,1,31,40.5\n", rows(3, "r"));
-        assert!(matches!(err(&speed), FitError::RunConstantChanges { line: 5, ref column, .. } if column == "velocity"));
+        assert!(
+            matches!(err(&speed), FitError::RunConstantChanges { line: 5, ref column, .. } if column == "velocity")
+        );
         let area = format!("{HEAD}{}r,1,1,30,41\n", rows(3, "r"));
-        assert!(matches!(err(&area), FitError::RunConstantChanges { line: 5, ref column, .. } if column == "canopy_area"));
+        assert!(
+            matches!(err(&area), FitError::RunConstantChanges { line: 5, ref column, .. } if column == "canopy_area")
+        );
         assert!(matches!(err(HEAD), FitError::Empty { .. }));
         assert!(matches!(err(""), FitError::Empty { .. }));
         let short = format!("{HEAD}r,1,1,30\n");

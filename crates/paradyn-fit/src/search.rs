@@ -35,13 +35,20 @@ pub struct SearchOptions {
 
 impl Default for SearchOptions {
     fn default() -> Self {
-        Self { b_max: 12.0, a_limit: 100.0, max_iters: 1000, max_restarts: 6, grid_samples: 3000 }
+        Self {
+            b_max: 12.0,
+            a_limit: 100.0,
+            max_iters: 1000,
+            max_restarts: 6,
+            grid_samples: 3000,
+        }
     }
 }
 
 /// B values of the coarse grid (denser where the paper's canopies lie).
-const B_GRID: [f64; 17] =
-    [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 7.5, 9.5, 12.0];
+const B_GRID: [f64; 17] = [
+    1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 7.5, 9.5, 12.0,
+];
 /// Points of the coarse grid in ln C.
 const C_GRID: usize = 28;
 /// Starts refined by Nelder–Mead.
@@ -114,11 +121,23 @@ fn check(error: &RefCell<Option<FitError>>) -> Result<(), FitError> {
 }
 
 /// Search (B, C) for the least-squares optimum.
-pub fn search(full: &Prepared, thin: &Prepared, bounds: Box2, opts: &SearchOptions) -> Result<Found, FitError> {
+pub fn search(
+    full: &Prepared,
+    thin: &Prepared,
+    bounds: Box2,
+    opts: &SearchOptions,
+) -> Result<Found, FitError> {
     let grid = inner::tau_grid();
     let error = RefCell::new(None);
     let evaluations = Cell::new(0);
-    let outer = |data| Outer { data, grid: &grid, a_limit: opts.a_limit, bounds, error: &error, evaluations: &evaluations };
+    let outer = |data| Outer {
+        data,
+        grid: &grid,
+        a_limit: opts.a_limit,
+        bounds,
+        error: &error,
+        evaluations: &evaluations,
+    };
 
     // 1. Coarse grid on the thinned data.
     let coarse = outer(thin);
@@ -135,7 +154,10 @@ pub fn search(full: &Prepared, thin: &Prepared, bounds: Box2, opts: &SearchOptio
     points.sort_by(|x, y| x.0.total_cmp(&y.0));
     let mut starts: Vec<(usize, usize)> = Vec::new();
     for &(_, i, j) in &points {
-        if starts.iter().all(|&(si, sj)| si.abs_diff(i) > 1 || sj.abs_diff(j) > 1) {
+        if starts
+            .iter()
+            .all(|&(si, sj)| si.abs_diff(i) > 1 || sj.abs_diff(j) > 1)
+        {
             starts.push((i, j));
             if starts.len() == STARTS {
                 break;
@@ -174,11 +196,19 @@ pub fn search(full: &Prepared, thin: &Prepared, bounds: Box2, opts: &SearchOptio
         }
     }
     if !improved {
-        return Err(FitError::IterationLimit { stage: "outer polish (Nelder–Mead restarts)".into(), limit: opts.max_restarts as u64 });
+        return Err(FitError::IterationLimit {
+            stage: "outer polish (Nelder–Mead restarts)".into(),
+            limit: opts.max_restarts as u64,
+        });
     }
     let b = x[0].clamp(bounds.b.0, bounds.b.1);
     let ln_c = x[1].clamp(bounds.ln_c.0, bounds.ln_c.1);
-    Ok(Found { b, c: ln_c.exp(), cost: f, evaluations: evaluations.get() })
+    Ok(Found {
+        b,
+        c: ln_c.exp(),
+        cost: f,
+        evaluations: evaluations.get(),
+    })
 }
 
 fn nelder_mead(
@@ -188,18 +218,37 @@ fn nelder_mead(
     max_iters: u64,
     error: &RefCell<Option<FitError>>,
 ) -> Result<(Vector2<f64>, f64), FitError> {
-    let simplex = vec![x0, x0 + Vector2::new(step[0], 0.0), x0 + Vector2::new(0.0, step[1])];
-    let optimiser = |e: argmin::core::Error| FitError::Optimiser { stage: "outer search (Nelder–Mead)".into(), message: e.to_string() };
-    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-15).map_err(optimiser)?;
-    let res = Executor::new(problem, solver).configure(|s| s.max_iters(max_iters)).run().map_err(optimiser)?;
+    let simplex = vec![
+        x0,
+        x0 + Vector2::new(step[0], 0.0),
+        x0 + Vector2::new(0.0, step[1]),
+    ];
+    let optimiser = |e: argmin::core::Error| FitError::Optimiser {
+        stage: "outer search (Nelder–Mead)".into(),
+        message: e.to_string(),
+    };
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-15)
+        .map_err(optimiser)?;
+    let res = Executor::new(problem, solver)
+        .configure(|s| s.max_iters(max_iters))
+        .run()
+        .map_err(optimiser)?;
     check(error)?;
     let state = res.state();
-    if let TerminationStatus::Terminated(TerminationReason::MaxItersReached) = state.get_termination_status() {
-        return Err(FitError::IterationLimit { stage: "outer search (Nelder–Mead)".into(), limit: max_iters });
+    if let TerminationStatus::Terminated(TerminationReason::MaxItersReached) = state.get_termination_status()
+    {
+        return Err(FitError::IterationLimit {
+            stage: "outer search (Nelder–Mead)".into(),
+            limit: max_iters,
+        });
     }
-    let x = state.get_best_param().copied().ok_or_else(|| FitError::Optimiser {
-        stage: "outer search (Nelder–Mead)".into(),
-        message: "no best point".into(),
-    })?;
+    let x = state
+        .get_best_param()
+        .copied()
+        .ok_or_else(|| FitError::Optimiser {
+            stage: "outer search (Nelder–Mead)".into(),
+            message: "no best point".into(),
+        })?;
     Ok((x, state.get_best_cost()))
 }

@@ -25,14 +25,23 @@ pub fn point(a: f64, b: f64, c: f64, d: f64, rate: f64, t: f64) -> Point {
     let tau = t * rate / c;
     let s = s_star(a, b, tau);
     if tau <= 0.0 || tau >= 1.0 {
-        return Point { tau, value: d * s, grad: [0.0, 0.0, 0.0, s] };
+        return Point {
+            tau,
+            value: d * s,
+            grad: [0.0, 0.0, 0.0, s],
+        };
     }
     let tb = tau.powf(b);
     let ds_dtau = s_star_rate(a, b, tau);
     Point {
         tau,
         value: d * s,
-        grad: [d * (tb - tau * tau), d * a * tb * tau.ln(), -d * ds_dtau * tau / c, s],
+        grad: [
+            d * (tb - tau * tau),
+            d * a * tb * tau.ln(),
+            -d * ds_dtau * tau / c,
+            s,
+        ],
     }
 }
 
@@ -91,11 +100,24 @@ pub fn covariance(record: &Record, a: f64, b: f64, c: f64, d: &[f64], fitted: &[
     }
     let dof = n.saturating_sub(p).max(1);
     let s2 = rss / dof as f64;
-    let rho = if lag0 > 0.0 { (lag / lag0).clamp(-0.99, 0.99) } else { 0.0 };
+    let rho = if lag0 > 0.0 {
+        (lag / lag0).clamp(-0.99, 0.99)
+    } else {
+        0.0
+    };
     let inflate = if rho > 0.0 { (1.0 + rho) / (1.0 - rho) } else { 1.0 };
 
     // Scale to unit diagonal, invert through the eigen-decomposition with a floor.
-    let scale: Vec<f64> = (0..p).map(|i| { let v = jtj[(i, i)]; if v > 0.0 { 1.0 / v.sqrt() } else { 1.0 } }).collect();
+    let scale: Vec<f64> = (0..p)
+        .map(|i| {
+            let v = jtj[(i, i)];
+            if v > 0.0 {
+                1.0 / v.sqrt()
+            } else {
+                1.0
+            }
+        })
+        .collect();
     let sm = DMatrix::from_fn(p, p, |i, j| jtj[(i, j)] * scale[i] * scale[j]);
     let eig = sm.symmetric_eigen();
     let lmax = eig.eigenvalues.iter().fold(0.0f64, |m, &l| m.max(l));
@@ -108,7 +130,11 @@ pub fn covariance(record: &Record, a: f64, b: f64, c: f64, d: &[f64], fitted: &[
     let sandwich = &inv * &meat * &inv * (n as f64 / dof as f64);
     let mut cov = classical.clone();
     for i in 0..p {
-        let ratio = if classical[(i, i)] > 0.0 { (sandwich[(i, i)] / classical[(i, i)]).max(1.0) } else { 1.0 };
+        let ratio = if classical[(i, i)] > 0.0 {
+            (sandwich[(i, i)] / classical[(i, i)]).max(1.0)
+        } else {
+            1.0
+        };
         for j in 0..p {
             cov[(i, j)] *= ratio.sqrt();
             cov[(j, i)] *= ratio.sqrt();
@@ -117,16 +143,27 @@ pub fn covariance(record: &Record, a: f64, b: f64, c: f64, d: &[f64], fitted: &[
     cov *= inflate;
     let corr = DMatrix::from_fn(p, p, |i, j| {
         let den = (classical[(i, i)] * classical[(j, j)]).sqrt();
-        if den > 0.0 { classical[(i, j)] / den } else { 0.0 }
+        if den > 0.0 {
+            classical[(i, j)] / den
+        } else {
+            0.0
+        }
     });
-    Covariance { cov, corr, rho, dof, conditioning: if lmax > 0.0 { lmin.max(0.0) / lmax } else { 0.0 } }
+    Covariance {
+        cov,
+        corr,
+        rho,
+        dof,
+        conditioning: if lmax > 0.0 { lmin.max(0.0) / lmax } else { 0.0 },
+    }
 }
 
 /// Two-sided 95 % quantile of Student's t with `nu` degrees of freedom (Cornish–Fisher
 /// expansion about the normal 1.959964; better than 1e-3 above ν = 10, a table up to it).
 pub fn t975(nu: usize) -> f64 {
-    const TABLE: [f64; 10] =
-        [12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281];
+    const TABLE: [f64; 10] = [
+        12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281,
+    ];
     if nu == 0 {
         return f64::INFINITY;
     }
@@ -149,7 +186,14 @@ mod tests {
 
     #[test]
     fn t_quantiles_match_tables() {
-        for &(nu, t) in &[(4, 2.776), (10, 2.228), (11, 2.201), (15, 2.131), (30, 2.042), (120, 1.980)] {
+        for &(nu, t) in &[
+            (4, 2.776),
+            (10, 2.228),
+            (11, 2.201),
+            (15, 2.131),
+            (30, 2.042),
+            (120, 1.980),
+        ] {
             assert!((t975(nu) - t).abs() < 2e-3, "{nu}: {}", t975(nu));
         }
     }
@@ -166,8 +210,11 @@ mod tests {
                 (point(a, b, c + h, d, rate, t).value - point(a, b, c - h, d, rate, t).value) / (2.0 * h),
                 (point(a, b, c, d + h, rate, t).value - point(a, b, c, d - h, rate, t).value) / (2.0 * h),
             ];
-            for k in 0..4 {
-                assert!((fd[k] - p.grad[k]).abs() < 1e-5 * (1.0 + fd[k].abs()), "t={t} k={k}");
+            for (k, (f, g)) in fd.iter().zip(p.grad).enumerate() {
+                assert!(
+                    (f - g).abs() < 1e-5 * (1.0 + f.abs()),
+                    "t={t} k={k}"
+                );
             }
         }
     }

@@ -131,7 +131,13 @@ pub fn to_csv(record: &Record, force_form: bool) -> String {
         let q = 0.5 * 1.225 * run.velocity * run.velocity;
         for (t, y) in run.time.iter().zip(&run.drag_area) {
             if force_form {
-                out += &format!("{},{t:.6},{:.6},{q:.6},{},{}", run.name, y * q, run.velocity, run.canopy_area);
+                out += &format!(
+                    "{},{t:.6},{:.6},{q:.6},{},{}",
+                    run.name,
+                    y * q,
+                    run.velocity,
+                    run.canopy_area
+                );
             } else {
                 out += &format!("{},{t:.6},{y:.6},{},{}", run.name, run.velocity, run.canopy_area);
             }

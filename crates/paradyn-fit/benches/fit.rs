@@ -1,0 +1,25 @@
+//! The performance case of the fit: 10 runs × 2000 samples, (CdS)₀ unknown (the harder,
+//! variable-projection path), and the same record with (CdS)₀ given (the clarabel path).
+use criterion::{criterion_group, criterion_main, Criterion};
+use paradyn_fit::{fit, parse_csv, synth, SearchOptions};
+
+fn speeds() -> Vec<f64> {
+    (0..10).map(|k| 20.0 + 5.0 * f64::from(k)).collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let specs = synth::drag_chute_runs(&speeds(), 2000, 1.5, 0.3);
+    let unknown = synth::record(&specs, 1.0, 3.0, 2.0, 20_261_213, false);
+    let given = synth::record(&specs, 1.0, 3.0, 2.0, 20_261_213, true);
+    let csv = synth::to_csv(&unknown, false);
+    let opts = SearchOptions::default();
+    let mut g = c.benchmark_group("fit 10 runs x 2000 samples");
+    g.sample_size(20);
+    g.bench_function("parse csv", |b| b.iter(|| parse_csv(csv.as_bytes())));
+    g.bench_function("fit, (CdS)0 fitted", |b| b.iter(|| fit(&unknown, &opts)));
+    g.bench_function("fit, (CdS)0 given", |b| b.iter(|| fit(&given, &opts)));
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
