@@ -1,1 +1,25 @@
-fn main() {}
+//! The standard SIRAC flight, summary only, at the default tolerance (issue target ≤ 30 µs).
+use criterion::{criterion_group, criterion_main, Criterion};
+use paradyn_sim::{fly_summary, Model};
+
+fn standard_case(c: &mut Criterion) {
+    let text = include_str!("../../../configs/sirac.json");
+    let model = Model::from_json_str(text).expect("standard config is valid");
+    c.bench_function("sirac_standard_flight_summary", |b| {
+        b.iter(|| fly_summary(std::hint::black_box(&model)).expect("flight lands"))
+    });
+}
+
+criterion_group!(benches, standard_case);
+
+fn constant_density(c: &mut Criterion) {
+    let text = include_str!("../../../configs/sirac.json");
+    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+    v["atmosphere"] = serde_json::json!({"model": "constant", "density": 1.2});
+    let model = Model::from_value(&v).unwrap();
+    c.bench_function("constant_density_flight", |b| {
+        b.iter(|| fly_summary(std::hint::black_box(&model)).unwrap())
+    });
+}
+criterion_group!(extra, constant_density);
+criterion_main!(benches, extra);

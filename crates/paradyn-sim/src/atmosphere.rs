@@ -25,10 +25,6 @@ pub enum Atmosphere {
         ground_elevation: f64,
         /// Temperature offset ΔT (K).
         temperature_offset: f64,
-        /// Pressure exponent g/(R L), cached.
-        expo: f64,
-        /// Pressure at the tropopause, cached (Pa).
-        p11: f64,
     },
     /// The same density everywhere (kg/m³).
     Constant { density: f64 },
@@ -37,13 +33,9 @@ pub enum Atmosphere {
 impl Atmosphere {
     /// The ISA with a ground elevation (m) and a temperature offset (K).
     pub fn isa(ground_elevation: f64, temperature_offset: f64) -> Self {
-        let expo = G / (R_AIR * LAPSE);
-        let p11 = P0 * ((T0 - LAPSE * Z_TROPOPAUSE) / T0).powf(expo);
         Self::Isa {
             ground_elevation,
             temperature_offset,
-            expo,
-            p11,
         }
     }
 
@@ -56,26 +48,23 @@ impl Atmosphere {
             Self::Isa {
                 ground_elevation,
                 temperature_offset,
-                expo,
-                p11,
+                ..
             } => {
                 let z = h + ground_elevation;
-                if z <= Z_TROPOPAUSE {
-                    let t_std = T0 - LAPSE * z;
-                    let p = P0 * (t_std / T0).powf(expo);
-                    let t = t_std + temperature_offset;
-                    let rho = p / (R_AIR * t);
-                    // dp/dz = −g p/(R T_std) (standard pressure law); dT/dz = −L.
-                    let drho = rho * (-G / (R_AIR * t_std) + LAPSE / t);
-                    Some((rho, drho))
-                } else if z <= Z_TOP {
-                    let t_std = T0 - LAPSE * Z_TROPOPAUSE;
-                    let p = p11 * (-G * (z - Z_TROPOPAUSE) / (R_AIR * t_std)).exp();
-                    let rho = p / (R_AIR * (t_std + temperature_offset));
-                    Some((rho, -rho * G / (R_AIR * t_std)))
-                } else {
-                    None
+                if z > Z_TOP {
+                    return None;
                 }
+                let (t_std, lapse) = if z <= Z_TROPOPAUSE {
+                    (T0 - LAPSE * z, LAPSE)
+                } else {
+                    (T0 - LAPSE * Z_TROPOPAUSE, 0.0)
+                };
+                let p = standard_pressure(z);
+                let inv_t = 1.0 / (t_std + temperature_offset);
+                let rho = p * inv_t * (1.0 / R_AIR);
+                // dp/dz = −g p/(R T_std) (standard pressure law); dT/dz = −L below 11 km.
+                let drho = rho * (lapse * inv_t - (G / R_AIR) / t_std);
+                Some((rho, drho))
             }
         }
     }
@@ -168,9 +157,83 @@ impl Atmosphere {
     }
 }
 
+/// The standard pressure law in closed form (Pa) at `z` m above sea level: troposphere
+/// `p0 (T_std/T0)^(g/(R L))`, isothermal layer `p11 exp(−g (z − 11 km)/(R T11))`.
+#[cold]
+pub fn standard_pressure_exact(z: f64) -> f64 {
+    let expo = G / (R_AIR * LAPSE);
+    if z <= Z_TROPOPAUSE {
+        P0 * ((T0 - LAPSE * z) / T0).powf(expo)
+    } else {
+        let t11 = T0 - LAPSE * Z_TROPOPAUSE;
+        let p11 = P0 * (t11 / T0).powf(expo);
+        p11 * (-G * (z - Z_TROPOPAUSE) / (R_AIR * t11)).exp()
+    }
+}
+
+/// Lowest height of the pressure table (m above sea level); below it the closed form is used.
+const TABLE_Z0: f64 = -1000.0;
+/// Knot spacing of the pressure table (m).
+const TABLE_DZ: f64 = 10.0;
+const TABLE_N: usize = ((Z_TOP - TABLE_Z0) / TABLE_DZ) as usize + 1;
+
+/// `(p, dp/dz)` at the table's knots, computed once from the closed form.
+fn pressure_table() -> &'static [(f64, f64)] {
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..TABLE_N)
+            .map(|i| {
+                let z = TABLE_Z0 + TABLE_DZ * i as f64;
+                let p = standard_pressure_exact(z);
+                let t_std = if z <= Z_TROPOPAUSE {
+                    T0 - LAPSE * z
+                } else {
+                    T0 - LAPSE * Z_TROPOPAUSE
+                };
+                (p, -G * p / (R_AIR * t_std))
+            })
+            .collect()
+    })
+}
+
+/// The standard pressure (Pa) at `z` m above sea level.
+///
+/// The simulator's hot path: a cubic Hermite interpolation of exact values and slopes at
+/// 10 m knots (the tropopause is a knot, so each piece is smooth). Its relative error is
+/// below 1e-13 (tested against [`standard_pressure_exact`]): the same numbers as the closed
+/// form for every purpose here, at a fraction of the cost of `powf`.
+#[inline]
+pub fn standard_pressure(z: f64) -> f64 {
+    let s = (z - TABLE_Z0) * (1.0 / TABLE_DZ);
+    if !(0.0..(TABLE_N - 1) as f64).contains(&s) {
+        return standard_pressure_exact(z);
+    }
+    let i = s as usize;
+    let u = s - i as f64;
+    let tab = pressure_table();
+    let (p0, d0) = tab[i];
+    let (p1, d1) = tab[i + 1];
+    let (d0, d1) = (d0 * TABLE_DZ, d1 * TABLE_DZ);
+    let u2 = u * u;
+    let u3 = u2 * u;
+    p0 * (2.0 * u3 - 3.0 * u2 + 1.0) + d0 * (u3 - 2.0 * u2 + u) + p1 * (-2.0 * u3 + 3.0 * u2) + d1 * (u3 - u2)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pressure_table_matches_closed_form() {
+        let mut worst: f64 = 0.0;
+        let mut z = -1500.0;
+        while z <= Z_TOP {
+            let rel = (standard_pressure(z) / standard_pressure_exact(z) - 1.0).abs();
+            worst = worst.max(rel);
+            z += 0.37;
+        }
+        assert!(worst < 1e-13, "worst relative error {worst:e}");
+    }
 
     #[test]
     fn isa_table_values() {

@@ -50,6 +50,7 @@ struct Term {
 #[derive(Debug, Clone)]
 struct Config {
     mass: f64,
+    inv_mass: f64,
     cds_store: f64,
     terms: Vec<Term>,
     /// Σ F cos δ (along û) and −Σ F sin δ (along n̂) of the active impulses.
@@ -90,6 +91,24 @@ fn powi_or_f(x: f64, b_int: Option<i32>, b: f64) -> f64 {
 /// The right-hand side `(ẋ, ḣ, v̇x, v̇h)` of MODEL.md's equations of motion, filling `aux`.
 #[inline]
 fn rhs(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], dy: &mut [f64; 4], aux: &mut Aux) {
+    rhs_impl::<true>(cfg, env, t, y, dy, aux);
+}
+
+/// The right-hand side only (no loads, no load factor): what the integrator's stages need.
+#[inline]
+fn rhs_light(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], dy: &mut [f64; 4], aux: &mut Aux) {
+    rhs_impl::<false>(cfg, env, t, y, dy, aux);
+}
+
+#[inline(always)]
+fn rhs_impl<const FULL: bool>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; 4],
+    dy: &mut [f64; 4],
+    aux: &mut Aux,
+) {
     let (h, vx, vh) = (y[1], y[2], y[3]);
     let (rho, drho) = match env.atm.density(h) {
         Some(d) => d,
@@ -104,35 +123,18 @@ fn rhs(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], dy: &mut [f64; 4], aux: &m
     let ux = vx - w;
     let uh = vh;
     let va = (ux * ux + uh * uh).sqrt();
-    let (ex, eh) = if va > 0.0 { (ux / va, uh / va) } else { (1.0, 0.0) };
+    let (ex, eh) = if va > 0.0 {
+        let inv = 1.0 / va;
+        (ux * inv, uh * inv)
+    } else {
+        (1.0, 0.0)
+    };
     let (nx, nh) = (-eh, ex);
     let mut cds = cfg.cds_store;
     let mut ma = 0.0;
     let mut mdot = 0.0;
-    // Per-term values kept for the loads (few terms: a fixed small buffer).
-    let mut per: [(f64, f64, f64); 8] = [(0.0, 0.0, 0.0); 8];
-    for (j, term) in cfg.terms.iter().enumerate() {
-        let (s, ds) = if term.filling {
-            let tau = ((t - term.t_s) * term.inv_tf).clamp(0.0, 1.0);
-            // S* = Aτ^B + (1−A)τ², dS*/dτ = A B τ^(B−1) + 2(1−A)τ (eq. 13).
-            let p = powi_or_f(tau, term.b_int.map(|n| n - 1), term.b - 1.0);
-            (
-                term.a * p * tau + (1.0 - term.a) * tau * tau,
-                term.a * term.b * p + 2.0 * (1.0 - term.a) * tau,
-            )
-        } else {
-            (1.0, 0.0)
-        };
-        let cdsi = term.cds0 * s;
-        let dcds = term.cds0 * ds * term.inv_tf;
-        let sq = cdsi.sqrt();
-        let c32 = cdsi * sq;
-        // Eq. (8): m_a = k ρ (CdS)^{3/2}, and its rate.
-        let ma_i = term.k * rho * c32;
-        let mdot_i = term.k * (drho * vh * c32 + 1.5 * rho * sq * dcds);
-        if j < per.len() {
-            per[j] = (cdsi, ma_i, mdot_i);
-        }
+    for term in &cfg.terms {
+        let (cdsi, ma_i, mdot_i) = term_values(term, t, rho, drho, vh);
         cds += cdsi;
         ma += ma_i;
         mdot += mdot_i;
@@ -143,16 +145,19 @@ fn rhs(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], dy: &mut [f64; 4], aux: &m
     let rate = if cfg.rate_term { mdot * va } else { 0.0 };
     let m = cfg.mass;
     let a_par = (cfg.thrust_par - drag - m * G * eh - rate + ma * wdot * ex) / (m + ma);
-    let a_perp = (cfg.thrust_perp - m * G * ex) / m;
+    let a_perp = cfg.thrust_perp * cfg.inv_mass - G * ex;
     let ax = a_par * ex + a_perp * nx;
     let ah = a_par * eh + a_perp * nh;
     dy[0] = vx;
     dy[1] = vh;
     dy[2] = ax;
     dy[3] = ah;
+    if !FULL {
+        return;
+    }
     // Loads (eq. 5): F_i = ½ρVa²(CdS)_i + ṁ_a,i·Va + m_a,i·(a∥ − ẇ û_x).
-    for (j, term) in cfg.terms.iter().enumerate() {
-        let (cdsi, ma_i, mdot_i) = if j < per.len() { per[j] } else { (0.0, 0.0, 0.0) };
+    for term in &cfg.terms {
+        let (cdsi, ma_i, mdot_i) = term_values(term, t, rho, drho, vh);
         let rate_i = if cfg.rate_term { mdot_i * va } else { 0.0 };
         aux.loads[term.chute] = q * cdsi + rate_i + ma_i * (a_par - wdot * ex);
     }
@@ -163,6 +168,32 @@ fn rhs(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], dy: &mut [f64; 4], aux: &m
     aux.ax = ax;
     aux.ah = ah;
     aux.load_factor = (ax * ax + (ah + G) * (ah + G)).sqrt() / G;
+}
+
+/// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`.
+#[inline(always)]
+fn term_values(term: &Term, t: f64, rho: f64, drho: f64, vh: f64) -> (f64, f64, f64) {
+    let (s, ds) = if term.filling {
+        let tau = ((t - term.t_s) * term.inv_tf).clamp(0.0, 1.0);
+        // S* = Aτ^B + (1−A)τ², dS*/dτ = A B τ^(B−1) + 2(1−A)τ (eq. 13).
+        let p = powi_or_f(tau, term.b_int.map(|n| n - 1), term.b - 1.0);
+        (
+            term.a * p * tau + (1.0 - term.a) * tau * tau,
+            term.a * term.b * p + 2.0 * (1.0 - term.a) * tau,
+        )
+    } else {
+        (1.0, 0.0)
+    };
+    let cdsi = term.cds0 * s;
+    let dcds = term.cds0 * ds * term.inv_tf;
+    let sq = cdsi.sqrt();
+    let c32 = cdsi * sq;
+    // Eq. (8): m_a = k ρ (CdS)^{3/2}; ṁ_a = k [(dρ/dh) vh (CdS)^{3/2} + (3/2) ρ (CdS)^{1/2} d(CdS)/dt].
+    (
+        cdsi,
+        term.k * rho * c32,
+        term.k * (drho * vh * c32 + 1.5 * rho * sq * dcds),
+    )
 }
 
 /// Run-time state of a parachute.
@@ -340,6 +371,7 @@ impl<'a> Sim<'a> {
         }
         Config {
             mass,
+            inv_mass: 1.0 / mass,
             cds_store: m.store.cd * m.store.area,
             terms,
             thrust_par,
@@ -715,9 +747,8 @@ impl<'a> Sim<'a> {
         aux: &mut Aux,
     ) -> Result<(f64, [f64; 4], Stop)> {
         let m = self.m;
-        let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs(cfg, env, t, y, dy, aux);
+        let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
         let mut ode = Dopri5::new(settings, self.t, self.y, &mut f)?;
-        drop(f);
         // Root functions: ground, armed height triggers, knots (either direction).
         let heights: Vec<(usize, f64)> = self
             .events
@@ -759,6 +790,8 @@ impl<'a> Sim<'a> {
             }
         }
         let mut prev_dense: Option<Dense<4>> = None;
+        let mut end_samples = vec![0.0; nq];
+        let mut scratch = self.new_aux();
         let mut prev_acc = [aux.ax, aux.ah];
         let mut best_jerk_step: Option<Dense<4>> = None;
         let mut best_jerk = self.peak_jerk.value;
@@ -771,9 +804,9 @@ impl<'a> Sim<'a> {
             }
             let y_old = ode.y;
             let t_old = ode.t;
-            let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs(cfg, env, t, y, dy, aux);
+            let f_old = ode.f;
+            let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
             let dense = ode.step(t_next, &mut f)?;
-            drop(f);
             if aux.out_of_atmosphere {
                 self.stats = add(self.stats, ode.stats);
                 return Err(Error::OutOfAtmosphere {
@@ -781,7 +814,7 @@ impl<'a> Sim<'a> {
                     altitude: ode.y[1] + m.atmosphere.ground_elevation(),
                 });
             }
-            // aux now holds the values at the step's end (the last stage is f(t1, y1)).
+            // aux is filled below at the point where this step ends (step end or root).
             let y_new = ode.y;
             let t_new = ode.t;
             // Earliest root in this step.
@@ -818,17 +851,30 @@ impl<'a> Sim<'a> {
             }
             let (t_end, y_end, stop) = match root {
                 Some((tr, why)) => {
-                    let mut yr = dense.eval(tr);
-                    if why == Stop::Ground {
-                        yr[1] = yr[1].min(0.0).max(-1e-9);
+                    // Redo the step from its start to the root with the error-controlled
+                    // 5th-order formula: the interpolant (4th order) locates the root, the
+                    // step gives the state there (restarting from the interpolant would
+                    // carry its larger error into the rest of the flight).
+                    ode.rewind(t_old, y_old, f_old);
+                    let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
+                    for _ in 0..1000 {
+                        if ode.t >= tr {
+                            break;
+                        }
+                        ode.step(tr, &mut f)?;
                     }
+                    let yr = ode.y;
                     let mut dy = [0.0; 4];
                     rhs(cfg, env, tr, &yr, &mut dy, aux);
                     (tr, yr, Some(why))
                 }
                 None => (
                     t_new,
-                    y_new,
+                    {
+                        let mut dy = [0.0; 4];
+                        rhs(cfg, env, t_new, &y_new, &mut dy, aux);
+                        y_new
+                    },
                     if t_new >= t_next {
                         Some(Stop::Breakpoint)
                     } else {
@@ -839,7 +885,9 @@ impl<'a> Sim<'a> {
             // Peaks: values at the end point, then refine interior local maxima.
             let mass = cfg.mass;
             self.update_peaks(t_end, aux, mass);
-            let end_samples: Vec<f64> = (0..nq).map(|q| sample(aux, q)).collect();
+            for (q, es) in end_samples.iter_mut().enumerate() {
+                *es = sample(aux, q);
+            }
             let jerk = ((aux.ax - prev_acc[0]).powi(2) + (aux.ah - prev_acc[1]).powi(2)).sqrt()
                 / (t_end - t_old).max(1e-300);
             if jerk > best_jerk {
@@ -868,13 +916,12 @@ impl<'a> Sim<'a> {
                             rhs(cfg, env, t, &yy, &mut dy, aux);
                             sample(aux, q)
                         };
-                        let mut scratch = self.new_aux();
-                        let (tq, vq) = ode::golden_max(
+                        let (tq, vq) = ode::maximize(
                             |t| eval_q(t, &mut scratch),
                             pd.t0,
                             t_end,
-                            1e-10 * t_end.abs().max(1.0),
-                            200,
+                            1e-9 * (t_end - pd.t0) + 1e-13 * t_end.abs(),
+                            100,
                         );
                         if q == 0 {
                             if vq > self.peak_n.value {

@@ -6,6 +6,9 @@
 //! its 4th-order continuous extension, and Brent's method on that interpolant. The flight
 //! loop drives it one accepted step at a time and never lets a step cross a breakpoint.
 
+// Index loops over the state components read like the tableau they implement.
+#![allow(clippy::needless_range_loop)]
+
 /// Integrator settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
@@ -139,8 +142,8 @@ pub struct Dopri5<const N: usize> {
     pub f: [f64; N],
     /// Proposed next step.
     h: f64,
-    /// Previous accepted error norm (PI control).
-    err_old: f64,
+    /// `err_old^BETA` of the previous accepted step (PI control).
+    err_old_beta: f64,
     pub stats: Stats,
 }
 
@@ -156,7 +159,7 @@ impl<const N: usize> Dopri5<N> {
             y,
             f: [0.0; N],
             h: 0.0,
-            err_old: 1e-4,
+            err_old_beta: 1e-4f64.powf(0.04),
             stats: Stats::default(),
         };
         s.restart(t, y, rhs, None)?;
@@ -186,8 +189,16 @@ impl<const N: usize> Dopri5<N> {
         if let Some(hint) = h_hint {
             self.h = self.h.min(hint);
         }
-        self.err_old = 1e-4;
+        self.err_old_beta = 1e-4f64.powf(0.04);
         Ok(())
+    }
+
+    /// Go back to an earlier accepted point `(t, y)` with `f = f(t, y)` (to redo a step
+    /// up to an event found inside it); the step-size proposal is kept.
+    pub fn rewind(&mut self, t: f64, y: [f64; N], f: [f64; N]) {
+        self.t = t;
+        self.y = y;
+        self.f = f;
     }
 
     /// Hairer's starting-step heuristic (`hinit` of `dopri5`), for order 5.
@@ -284,12 +295,12 @@ impl<const N: usize> Dopri5<N> {
             let _ = atol;
             let _ = rtol;
             if err <= 1.0 {
-                let mut fac = err.powf(EXPO) / self.err_old.powf(BETA);
+                let mut fac = err.powf(EXPO) / self.err_old_beta;
                 fac = (SAFETY / fac.max(1e-12)).clamp(FAC_MIN, FAC_MAX);
                 if reject {
                     fac = fac.min(1.0);
                 }
-                self.err_old = err.max(1e-4);
+                self.err_old_beta = err.max(1e-4).powf(BETA);
                 let t0 = self.t;
                 let mut r = [[0.0; N]; 5];
                 for i in 0..N {
@@ -458,42 +469,91 @@ pub fn brent<G: FnMut(f64) -> f64>(
     b
 }
 
-/// Golden-section search for the maximum of `g` on `[a, b]` to `tol`; returns `(t, g(t))`.
-pub fn golden_max<G: FnMut(f64) -> f64>(
+/// Brent's method (golden section with parabolic steps, as in Brent's `fmin`) for the
+/// maximum of `g` on `[a, b]`, to an abscissa tolerance `tol`; returns `(t, g(t))`.
+pub fn maximize<G: FnMut(f64) -> f64>(
     mut g: G,
     mut a: f64,
     mut b: f64,
     tol: f64,
     max_iter: usize,
 ) -> (f64, f64) {
-    const R: f64 = 0.618_033_988_749_894_8;
-    let mut x1 = b - R * (b - a);
-    let mut x2 = a + R * (b - a);
-    let mut g1 = g(x1);
-    let mut g2 = g(x2);
+    const CGOLD: f64 = 0.381_966_011_250_105_1;
+    let mut f = |x: f64| -g(x);
+    let mut x = a + CGOLD * (b - a);
+    let (mut w, mut v) = (x, x);
+    let mut fx = f(x);
+    let (mut fw, mut fv) = (fx, fx);
+    let mut d: f64 = 0.0;
+    let mut e: f64 = 0.0;
     for _ in 0..max_iter {
-        if (b - a).abs() <= tol {
+        let xm = 0.5 * (a + b);
+        let tol1 = tol + 1e-12 * x.abs();
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
             break;
         }
-        if g1 < g2 {
-            a = x1;
-            x1 = x2;
-            g1 = g2;
-            x2 = a + R * (b - a);
-            g2 = g(x2);
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let etemp = e;
+            e = d;
+            if p.abs() < (0.5 * q * etemp).abs() && p > q * (a - x) && p < q * (b - x) {
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = CGOLD * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
         } else {
-            b = x2;
-            x2 = x1;
-            g2 = g1;
-            x1 = b - R * (b - a);
-            g1 = g(x1);
+            x + tol1.copysign(d)
+        };
+        let fu = f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            v = w;
+            fv = fw;
+            w = x;
+            fw = fx;
+            x = u;
+            fx = fu;
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                v = w;
+                fv = fw;
+                w = u;
+                fw = fu;
+            } else if fu <= fv || v == x || v == w {
+                v = u;
+                fv = fu;
+            }
         }
     }
-    if g1 >= g2 {
-        (x1, g1)
-    } else {
-        (x2, g2)
-    }
+    (x, -fx)
 }
 
 #[cfg(test)]
@@ -631,11 +691,29 @@ mod tests {
     }
 
     #[test]
-    fn brent_and_golden() {
+    fn brent_root_and_maximize() {
         let r = brent(|x| x * x - 2.0, 0.0, 2.0, -2.0, 2.0, 1e-14, 100);
         assert!((r - 2f64.sqrt()).abs() < 1e-13);
-        let (x, v) = golden_max(|x| -(x - 0.3).powi(2) + 1.0, 0.0, 1.0, 1e-10, 200);
+        let mut calls = 0;
+        let (x, v) = maximize(
+            |x| {
+                calls += 1;
+                -(x - 0.3).powi(2) + 1.0
+            },
+            0.0,
+            1.0,
+            1e-10,
+            200,
+        );
         assert!((x - 0.3).abs() < 1e-8 && (v - 1.0).abs() < 1e-15);
+        // Golden section alone would need ln(1e-10)/ln(0.618) ≈ 48 evaluations.
+        assert!(
+            calls < 45,
+            "parabolic steps should beat golden section: {calls} calls"
+        );
+        // A non-parabolic peak still converges.
+        let (x, _) = maximize(|x: f64| (-(x - 0.7).abs()).exp(), 0.0, 1.0, 1e-9, 200);
+        assert!((x - 0.7).abs() < 1e-8);
     }
 
     #[test]
