@@ -124,7 +124,7 @@ pub struct OptimizeOptions {
     pub starts: usize,
     /// Iterations per start (default 150).
     pub max_iters: u64,
-    /// Stop a start when the standard deviation of the simplex costs is below this (default 1e-7).
+    /// Stop a start when the standard deviation of the simplex costs is below this (default 1e-6).
     pub sd_tolerance: f64,
     /// Initial simplex edge in the unit cube (default 0.15).
     pub simplex_size: f64,
@@ -132,7 +132,7 @@ pub struct OptimizeOptions {
     pub seed: u64,
     /// Keep canopy masses when their areas vary (default false: mass scales with area).
     pub fixed_canopy_mass: bool,
-    /// The inner search for [`Objective::MinAltitude`] (default: 41 scan points, 1 m
+    /// The inner search for [`Objective::MinAltitude`] (default: 21 scan points, 2 m
     /// resolution, 1 cm tolerance, no full report).
     pub inner: MinAltitudeOptions,
     /// Final report search at the optimum for [`Objective::MinAltitude`] (default
@@ -145,14 +145,14 @@ impl Default for OptimizeOptions {
         Self {
             starts: 6,
             max_iters: 150,
-            sd_tolerance: 1e-7,
+            sd_tolerance: 1e-6,
             simplex_size: 0.15,
             seed: 0,
             fixed_canopy_mass: false,
             inner: MinAltitudeOptions {
                 scan: ScanOptions {
-                    points: 41,
-                    resolution: 1.0,
+                    points: 21,
+                    resolution: 2.0,
                     max_flights: 5_000,
                 },
                 full_report: false,

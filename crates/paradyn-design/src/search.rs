@@ -5,7 +5,7 @@
 //! dip below its terminal value just above the height where the main barely opens), so a
 //! search is: an adaptive scan, then a bisection of every feasibility change it saw.
 //!
-//! The scan starts from `points` evenly spaced values and halves an interval (down to
+//! The scan starts from `points` evenly spaced values (default 51) and halves an interval (down to
 //! `resolution`) when any of these holds:
 //! - feasibility differs at its ends (so a window inside a crossing bracket is not missed);
 //! - the discrete state differs at its ends (which events fired, which canopies finished
@@ -30,7 +30,8 @@ use crate::error::{DesignError, Result};
 /// Settings of the adaptive scan.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScanOptions {
-    /// Evenly spaced starting points over the range, ends included (default 101).
+    /// Evenly spaced starting points over the range, ends included (default 51: about 100 m
+    /// apart over the default altitude range; the refinement, not this grid, finds thin windows).
     pub points: usize,
     /// Smallest interval the scan refines to, in the parameter's SI unit (default 0.25 m for
     /// heights, 5 ms for times).
@@ -43,7 +44,7 @@ impl ScanOptions {
     /// The defaults for a height parameter.
     pub fn for_height() -> Self {
         Self {
-            points: 101,
+            points: 51,
             resolution: 0.25,
             max_flights: 20_000,
         }
@@ -51,7 +52,7 @@ impl ScanOptions {
     /// The defaults for a time parameter.
     pub fn for_time() -> Self {
         Self {
-            points: 101,
+            points: 51,
             resolution: 0.005,
             max_flights: 20_000,
         }
@@ -66,8 +67,11 @@ pub struct MinAltitudeOptions {
     /// Bisection stops when the bracket is this narrow (m; default 0.01).
     pub tolerance: f64,
     pub scan: ScanOptions,
-    /// Bisect every crossing the scan saw, not only the one that gives the answer, and fly
-    /// the scenario's own altitude for the margin (default true; the optimiser turns it off).
+    /// Bisect every crossing the scan saw, not only the one that gives the answer, fly the
+    /// scenario's own altitude for the margin, and keep the scan table (default true). When
+    /// false (the optimiser's inner search) the coarse scan also stops, bottom-up, at the first
+    /// batch of 4 points that holds a feasible one: the answer is the same, the scan above it
+    /// is not flown.
     pub full_report: bool,
 }
 
@@ -262,6 +266,9 @@ impl Line<'_> {
     }
 }
 
+/// Coarse points flown per batch by the early-stopping (inner) search.
+const EARLY_BATCH: usize = 4;
+
 /// Which intervals of the sorted samples to halve.
 fn to_refine(s: &[Sample], resolution: f64) -> Vec<f64> {
     let n = s.len();
@@ -319,9 +326,22 @@ pub(crate) fn search(
             Ok(())
         }
     };
-    budget(flights, xs.len())?;
-    let mut samples = line.many(&xs)?;
-    flights += xs.len();
+    // Without the full report a lowest-value search only needs the coarse points up to the
+    // first feasible one: evaluate them bottom-up in small batches and stop there.
+    let batch = if !full_report && extreme == Extreme::Lowest {
+        EARLY_BATCH
+    } else {
+        xs.len()
+    };
+    let mut samples: Vec<Sample> = Vec::new();
+    for chunk in xs.chunks(batch) {
+        budget(flights, chunk.len())?;
+        samples.extend(line.many(chunk)?);
+        flights += chunk.len();
+        if batch < xs.len() && samples.iter().any(|s| s.eval.feasible) {
+            break;
+        }
+    }
     // Each round at least halves the widest refined interval: 64 rounds exceed any range.
     for _round in 0..64 {
         let new = to_refine(&samples, scan.resolution);

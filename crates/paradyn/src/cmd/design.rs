@@ -1,15 +1,783 @@
-//! `paradyn design` (placeholder until it lands).
+//! `paradyn design`: the minimum firing height, the latest opening of an event, the
+//! optimiser and sensitivities, on one scenario. Physics and searches live in paradyn-design;
+//! this file reads flags, merges them with the scenario's `design` section (flags win),
+//! prints text or JSON and writes the optional output directory.
+//!
+//! Exit codes: 0 a feasible answer; 1 a flight or the optimiser failed; 2 bad input (unknown
+//! path, bad range, unknown parachute or event); 3 no feasible design in the searched range
+//! (the result is still printed and written, then the command exits 3).
+use std::fmt::Write as _;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::error::{CliError, Result};
+use clap::ArgGroup;
+use paradyn_design::quantity::{parse_quantity, parse_range};
+use paradyn_design::{
+    ConstraintValue, Constraints, DesignError, DesignSection, Evaluation, ImpactVelocityKind,
+    LatestOpeningOptions, MinAltitudeOptions, Objective, OpeningLoadLimit, OptimizeOptions, OptimizeResult,
+    ScanOptions, SearchReport, SensitivityOptions, Variable,
+};
+use paradyn_sim::units::Dimension;
 
-/// Placeholder.
+use crate::cmd::simulate::text_summary;
+use crate::error::{CliError, Result};
+use crate::output::{self, Format, OutDir};
+use crate::scenario_file::load;
+
+/// Design the sequence: minimum firing height, latest opening, optimisation, sensitivities.
+///
+/// Constraints come from the flags or from the scenario's optional "design" section (flags
+/// win): --max-impact-velocity, --max-opening-load NAME=Q (repeatable), --max-load-factor,
+/// and always that every deployment of the sequence fires and starts filling before impact.
+/// Exit codes: 0 feasible answer, 1 failed computation, 2 bad input, 3 no feasible design
+/// (the result is still printed).
 #[derive(Debug, clap::Args)]
+#[command(group(ArgGroup::new("mode").required(true).args(["min_altitude", "latest_opening", "optimize", "sensitivity"])))]
 pub struct DesignCommand {
-    /// The input file.
-    pub config: std::path::PathBuf,
+    /// The scenario (JSON).
+    pub config: PathBuf,
+    /// Override a scenario value by dotted path, as for simulate: --set "parachutes.drag.area=50 m2".
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+
+    /// Find the lowest release altitude at which every constraint holds.
+    #[arg(long)]
+    pub min_altitude: bool,
+    /// Find the latest trigger time (or delay; for a height trigger the lowest height) of EVENT
+    /// at which the constraints hold at the scenario's altitude.
+    #[arg(long, value_name = "EVENT")]
+    pub latest_opening: Option<String>,
+    /// Optimise the --vary variables for --minimize with argmin (multi-start Nelder–Mead).
+    #[arg(long)]
+    pub optimize: bool,
+    /// Central-difference derivatives of the minimum firing height, impact velocity and
+    /// largest peak opening load with respect to each PATH.
+    #[arg(long, value_name = "PATH", num_args = 1..)]
+    pub sensitivity: Vec<String>,
+
+    /// Largest impact velocity, e.g. "7 m/s" (kind: --impact-velocity).
+    #[arg(long, value_name = "SPEED")]
+    pub max_impact_velocity: Option<String>,
+    /// Which impact velocity is limited [default: ground, the ground-relative speed; or the
+    /// scenario's design.impact_velocity].
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub impact_velocity: Option<ImpactKind>,
+    /// Largest peak opening load of a parachute, e.g. "drag=45 kN" (repeatable).
+    #[arg(long, value_name = "NAME=FORCE")]
+    pub max_opening_load: Vec<String>,
+    /// Largest peak load factor |a − g|/g, in g, e.g. 60.
+    #[arg(long, value_name = "G")]
+    pub max_load_factor: Option<f64>,
+
+    /// Release altitudes searched by --min-altitude [default: 10 m..5000 m].
+    #[arg(long, value_name = "LO..HI")]
+    pub altitude_range: Option<String>,
+    /// Values searched by --latest-opening, in the trigger's unit, e.g. "0 s..20 s" [default:
+    /// 0 s up to the impact time of the flight in which the event never fires; for a height
+    /// trigger the tolerance up to the release altitude].
+    #[arg(long, value_name = "LO..HI")]
+    pub range: Option<String>,
+    /// Bisection tolerance [default: 1 cm for heights, 1 ms for times].
+    #[arg(long, value_name = "Q")]
+    pub tolerance: Option<String>,
+    /// Evenly spaced starting points of the adaptive scan [default: 51].
+    #[arg(long, value_name = "N")]
+    pub scan_points: Option<usize>,
+    /// Smallest interval the adaptive scan refines to [default: 0.25 m for heights, 5 ms for times].
+    #[arg(long, value_name = "Q")]
+    pub scan_resolution: Option<String>,
+    /// Most flights of one search [default: 20000].
+    #[arg(long, value_name = "N")]
+    pub max_flights: Option<usize>,
+
+    /// Objective of --optimize.
+    #[arg(long, value_enum, value_name = "OBJECTIVE")]
+    pub minimize: Option<ObjectiveArg>,
+    /// A variable of --optimize: PATH=LO..HI, e.g. "parachutes.drag.area=30 m2..80 m2" (repeatable).
+    #[arg(long = "vary", value_name = "PATH=LO..HI")]
+    pub vary: Vec<String>,
+    /// Keep canopy masses when their areas vary (default: the mass scales with the area).
+    #[arg(long)]
+    pub fixed_canopy_mass: bool,
+    /// Nelder–Mead starts: the scenario's design, then Halton points.
+    #[arg(long, default_value_t = 6)]
+    pub starts: usize,
+    /// Nelder–Mead iterations per start.
+    #[arg(long, default_value_t = 150)]
+    pub max_iters: u64,
+    /// Offset into the Halton sequence of starts.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Relative central-difference step of --sensitivity (an absolute step in SI when the value is 0).
+    #[arg(long, default_value_t = 0.01)]
+    pub sensitivity_step: f64,
+
+    /// Write result.json and scan.csv (searches) or trace.csv (optimiser) into this new or
+    /// empty directory (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Output on stdout.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
 }
 
-pub fn run(_c: &DesignCommand) -> Result<ExitCode> {
-    Err(CliError::failed("design: not yet built"))
+/// Which impact velocity is limited.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ImpactKind {
+    /// Ground-relative speed |v| (includes drift with the wind).
+    Ground,
+    /// Vertical component (rate of descent).
+    Vertical,
+}
+
+/// Objectives of --optimize.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ObjectiveArg {
+    /// The minimum firing height of the design (an inner search per candidate).
+    MinAltitude,
+    /// The sum of the varied canopy areas.
+    CanopyArea,
+    /// The impact velocity at the scenario's altitude.
+    ImpactVelocity,
+    /// The largest peak opening load at the scenario's altitude.
+    OpeningLoad,
+}
+
+fn lib_err(path: &std::path::Path, e: DesignError) -> CliError {
+    if e.is_input() {
+        CliError::input(format!("{}: {e}", path.display()))
+    } else {
+        CliError::failed(format!("{}: {e}", path.display()))
+    }
+}
+
+fn json<T: serde::Serialize>(v: &T) -> Result<String> {
+    serde_json::to_string_pretty(v).map_err(|e| CliError::failed(e.to_string()))
+}
+
+pub fn run(c: &DesignCommand) -> Result<ExitCode> {
+    let sc = load(&c.config, &c.set)?;
+    let path = sc.path.clone();
+    let section = match sc.doc.get("design") {
+        Some(v) if !v.is_null() => DesignSection::from_value(v, &sc.model).map_err(|e| lib_err(&path, e))?,
+        _ => DesignSection::default(),
+    };
+    let input = |e: DesignError| CliError::input(e.to_string());
+    let mut cons = Constraints {
+        max_impact_velocity: section.max_impact_velocity,
+        impact_velocity: section.impact_velocity.unwrap_or_default(),
+        max_opening_load: section.max_opening_load.clone(),
+        max_load_factor: section.max_load_factor,
+        require_deployments: section.require_deployments.unwrap_or(true),
+    };
+    if let Some(v) = &c.max_impact_velocity {
+        cons.max_impact_velocity =
+            Some(parse_quantity(v, Dimension::Velocity, "--max-impact-velocity").map_err(input)?);
+    }
+    if let Some(k) = c.impact_velocity {
+        cons.impact_velocity = match k {
+            ImpactKind::Ground => ImpactVelocityKind::Ground,
+            ImpactKind::Vertical => ImpactVelocityKind::Vertical,
+        };
+    }
+    for spec in &c.max_opening_load {
+        let Some((name, q)) = spec.split_once('=') else {
+            return Err(CliError::input(format!(
+                "--max-opening-load {spec:?}: expected NAME=FORCE, e.g. drag=45 kN"
+            )));
+        };
+        let name = name.trim().to_string();
+        let limit =
+            parse_quantity(q, Dimension::Force, &format!("--max-opening-load {name}")).map_err(input)?;
+        cons.max_opening_load.retain(|l| l.parachute != name);
+        cons.max_opening_load.push(OpeningLoadLimit {
+            parachute: name,
+            limit,
+        });
+    }
+    if let Some(n) = c.max_load_factor {
+        cons.max_load_factor = Some(n);
+    }
+    cons.check(&sc.model)
+        .map_err(|e| CliError::input(format!("{}: --{e}", path.display())))?;
+
+    let length = |flag: &str, t: &Option<String>| -> Result<Option<f64>> {
+        t.as_deref()
+            .map(|t| parse_quantity(t, Dimension::Length, flag).map_err(input))
+            .transpose()
+    };
+    let out = match &c.out {
+        Some(dir) => Some(OutDir::create(dir)?),
+        None => None,
+    };
+    let name = sc.model.name.clone();
+
+    if c.min_altitude {
+        let mut o = MinAltitudeOptions::default();
+        if let Some(r) = c.altitude_range.as_deref() {
+            o.range = parse_range(r, Dimension::Length, "--altitude-range").map_err(input)?;
+        } else if let Some(r) = section.altitude_range {
+            o.range = r;
+        }
+        if let Some(t) = length("--tolerance", &c.tolerance)?.or(section.tolerance) {
+            o.tolerance = t;
+        }
+        apply_scan(&mut o.scan, c, Dimension::Length)?;
+        let r = paradyn_design::min_altitude(&sc.model, &cons, &o).map_err(|e| lib_err(&path, e))?;
+        let js = json(&r)?;
+        if let Some(out) = out {
+            out.write("result.json", format!("{js}\n").as_bytes())?;
+            out.write(
+                "scan.csv",
+                scan_csv(&r.search, "altitude_m", &sc.model)?.as_bytes(),
+            )?;
+            out.commit()?;
+        }
+        match c.format {
+            Format::Json => output::print(&format!("{js}\n"))?,
+            Format::Text => output::print(&search_text(
+                &format!("{name} — minimum release altitude"),
+                "minimum altitude",
+                r.min_altitude,
+                &r.search,
+                &cons,
+                &sc.model,
+            ))?,
+        }
+        return finish(
+            r.min_altitude.is_some(),
+            "no release altitude in the range satisfies the constraints",
+        );
+    }
+
+    if let Some(event) = &c.latest_opening {
+        let e = sc.model.event_index(event).ok_or_else(|| {
+            let names: Vec<&str> = sc.model.events.iter().map(|e| e.name.as_str()).collect();
+            CliError::input(format!(
+                "--latest-opening: no event named {event:?} (events: {})",
+                names.join(", ")
+            ))
+        })?;
+        let dim = match sc.model.events[e].trigger {
+            paradyn_sim::model::Trigger::HeightBelow(_) => Dimension::Length,
+            _ => Dimension::Time,
+        };
+        let mut o = LatestOpeningOptions {
+            range: None,
+            tolerance: None,
+            scan: None,
+        };
+        if let Some(r) = c.range.as_deref() {
+            o.range = Some(parse_range(r, dim, "--range").map_err(input)?);
+        }
+        if let Some(t) = c.tolerance.as_deref() {
+            o.tolerance = Some(parse_quantity(t, dim, "--tolerance").map_err(input)?);
+        }
+        let mut scan = if dim == Dimension::Length {
+            ScanOptions::for_height()
+        } else {
+            ScanOptions::for_time()
+        };
+        apply_scan(&mut scan, c, dim)?;
+        o.scan = Some(scan);
+        let r = paradyn_design::latest_opening(&sc.model, event, &cons, &o).map_err(|e| lib_err(&path, e))?;
+        let js = json(&r)?;
+        if let Some(out) = out {
+            out.write("result.json", format!("{js}\n").as_bytes())?;
+            let col = if dim == Dimension::Length {
+                "height_m"
+            } else {
+                "value_s"
+            };
+            out.write("scan.csv", scan_csv(&r.search, col, &sc.model)?.as_bytes())?;
+            out.commit()?;
+        }
+        let what = if dim == Dimension::Length {
+            format!("lowest trigger height of {event}")
+        } else {
+            format!("latest {} of {event}", r.trigger)
+        };
+        match c.format {
+            Format::Json => output::print(&format!("{js}\n"))?,
+            Format::Text => output::print(&search_text(
+                &format!(
+                    "{name} — latest opening of {event} at {:.2} m",
+                    sc.model.release.altitude
+                ),
+                &what,
+                r.latest,
+                &r.search,
+                &cons,
+                &sc.model,
+            ))?,
+        }
+        return finish(
+            r.latest.is_some(),
+            "no value of the trigger in the range satisfies the constraints",
+        );
+    }
+
+    if c.optimize {
+        let Some(objective) = c.minimize else {
+            return Err(CliError::input(
+                "--optimize needs --minimize min-altitude|canopy-area|impact-velocity|opening-load",
+            ));
+        };
+        if c.vary.is_empty() {
+            return Err(CliError::input(
+                "--optimize needs at least one --vary PATH=LO..HI",
+            ));
+        }
+        let vars = c
+            .vary
+            .iter()
+            .map(|s| Variable::parse(&sc.model, &sc.doc, s))
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map_err(input)?;
+        let objective = match objective {
+            ObjectiveArg::MinAltitude => Objective::MinAltitude,
+            ObjectiveArg::CanopyArea => Objective::CanopyArea,
+            ObjectiveArg::ImpactVelocity => Objective::ImpactVelocity,
+            ObjectiveArg::OpeningLoad => Objective::OpeningLoad,
+        };
+        let mut o = OptimizeOptions {
+            starts: c.starts,
+            max_iters: c.max_iters,
+            seed: c.seed,
+            fixed_canopy_mass: c.fixed_canopy_mass,
+            ..OptimizeOptions::default()
+        };
+        if let Some(r) = c.altitude_range.as_deref() {
+            let r = parse_range(r, Dimension::Length, "--altitude-range").map_err(input)?;
+            o.inner.range = r;
+            o.report.range = r;
+        } else if let Some(r) = section.altitude_range {
+            o.inner.range = r;
+            o.report.range = r;
+        }
+        if let Some(t) = length("--tolerance", &c.tolerance)?.or(section.tolerance) {
+            o.inner.tolerance = t;
+            o.report.tolerance = t;
+        }
+        let r = paradyn_design::optimize(&sc.model, &cons, &vars, objective, &o)
+            .map_err(|e| lib_err(&path, e))?;
+        let js = json(&r)?;
+        if let Some(out) = out {
+            out.write("result.json", format!("{js}\n").as_bytes())?;
+            out.write("trace.csv", trace_csv(&r)?.as_bytes())?;
+            out.commit()?;
+        }
+        match c.format {
+            Format::Json => output::print(&format!("{js}\n"))?,
+            Format::Text => output::print(&optimize_text(&name, &r, &cons))?,
+        }
+        return finish(
+            r.feasible,
+            "the optimiser found no design that satisfies the constraints",
+        );
+    }
+
+    // --sensitivity
+    let params = c
+        .sensitivity
+        .iter()
+        .map(|p| {
+            sc.model
+                .param(&sc.doc, p)
+                .map(|q| (p.clone(), q))
+                .map_err(|e| CliError::input(format!("--sensitivity {p}: {e}")))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut o = SensitivityOptions {
+        relative_step: c.sensitivity_step,
+        ..SensitivityOptions::default()
+    };
+    if let Some(r) = c.altitude_range.as_deref() {
+        o.min_altitude.range = parse_range(r, Dimension::Length, "--altitude-range").map_err(input)?;
+    } else if let Some(r) = section.altitude_range {
+        o.min_altitude.range = r;
+    }
+    let r = paradyn_design::sensitivity(&sc.model, &cons, &params, &o).map_err(|e| lib_err(&path, e))?;
+    let js = json(&r)?;
+    if let Some(out) = out {
+        out.write("result.json", format!("{js}\n").as_bytes())?;
+        out.commit()?;
+    }
+    match c.format {
+        Format::Json => output::print(&format!("{js}\n"))?,
+        Format::Text => {
+            let mut s = String::new();
+            let _ = writeln!(
+                s,
+                "{name} — sensitivities (central differences, step {} × |value|)",
+                r.relative_step
+            );
+            let _ = writeln!(s, "Impact velocity: {}", r.impact_velocity_kind.describe());
+            let _ = writeln!(
+                s,
+                "  {:<40} {:>12} {:>10} {:>14} {:>14} {:>14}",
+                "parameter", "value", "step", "dh_min/dp", "dV/dp", "dF_peak/dp"
+            );
+            for row in &r.rows {
+                let _ = writeln!(
+                    s,
+                    "  {:<40} {:>12.5} {:>10.3e} {:>14} {:>14.5} {:>14.3}   per {}",
+                    row.path,
+                    row.value,
+                    row.step,
+                    row.d_min_altitude.map_or("—".into(), |d| format!("{d:.4}")),
+                    row.d_impact_velocity,
+                    row.d_peak_load,
+                    if row.unit.is_empty() { "unit" } else { row.unit }
+                );
+                if let Some(n) = &row.note {
+                    let _ = writeln!(s, "    note: {n}");
+                }
+            }
+            let _ = writeln!(s, "Flights: {}", r.flights);
+            output::print(&s)?;
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn finish(feasible: bool, why: &str) -> Result<ExitCode> {
+    if feasible {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(CliError::Infeasible(format!("infeasible: {why} (exit 3)")))
+    }
+}
+
+fn apply_scan(s: &mut ScanOptions, c: &DesignCommand, dim: Dimension) -> Result<()> {
+    if let Some(n) = c.scan_points {
+        s.points = n;
+    }
+    if let Some(r) = c.scan_resolution.as_deref() {
+        s.resolution =
+            parse_quantity(r, dim, "--scan-resolution").map_err(|e| CliError::input(e.to_string()))?;
+    }
+    if let Some(n) = c.max_flights {
+        s.max_flights = n;
+    }
+    Ok(())
+}
+
+fn describe_constraints(c: &Constraints) -> String {
+    let mut v = Vec::new();
+    if let Some(x) = c.max_impact_velocity {
+        v.push(format!(
+            "impact velocity ({}) ≤ {x} m/s",
+            c.impact_velocity.describe()
+        ));
+    }
+    for l in &c.max_opening_load {
+        v.push(format!("opening load {} ≤ {} N", l.parachute, l.limit));
+    }
+    if let Some(n) = c.max_load_factor {
+        v.push(format!("load factor ≤ {n} g"));
+    }
+    if c.require_deployments {
+        v.push("every deployment fires and starts filling before impact".into());
+    }
+    v.join("; ")
+}
+
+fn constraint_table(o: &mut String, e: &Evaluation) {
+    let _ = writeln!(
+        o,
+        "  {:<48} {:>12} {:>12} {:>12} {:>9}",
+        "constraint", "value", "limit", "slack", ""
+    );
+    for v in &e.values {
+        let _ = writeln!(o, "{}", constraint_row(v));
+    }
+}
+
+fn constraint_row(v: &ConstraintValue) -> String {
+    let val = v.value.map_or("—".to_string(), |x| format!("{x:.4}"));
+    let lim = if v.kind == paradyn_design::ConstraintKind::Deployment {
+        "> 0".to_string()
+    } else {
+        format!("{:.4}", v.limit)
+    };
+    let slack = v.slack.map_or("—".to_string(), |x| format!("{x:.4}"));
+    let mark = if !v.satisfied {
+        "VIOLATED"
+    } else if v.active {
+        "active"
+    } else {
+        ""
+    };
+    format!(
+        "  {:<48} {:>12} {:>12} {:>12} {:>9}  {}",
+        v.name, val, lim, slack, mark, v.unit
+    )
+}
+
+fn search_text(
+    title: &str,
+    what: &str,
+    value: Option<f64>,
+    r: &SearchReport,
+    cons: &Constraints,
+    model: &paradyn_sim::Model,
+) -> String {
+    let mut o = String::new();
+    let u = r.unit;
+    let _ = writeln!(o, "{title}");
+    let _ = writeln!(o, "Constraints: {}", describe_constraints(cons));
+    let _ = writeln!(o, "Impact velocity: {}", r.impact_velocity_kind.describe());
+    let _ = writeln!(
+        o,
+        "Searched {} over {}..{} {u}, tolerance {} {u}; {} flights",
+        r.parameter, r.range.0, r.range.1, r.tolerance, r.flights
+    );
+    match value {
+        Some(v) => {
+            let _ = writeln!(o, "\n{what}: {v:.3} {u}");
+            if r.limited_by_range {
+                let _ = writeln!(
+                    o,
+                    "  (the end of the searched range: the constraints hold there already)"
+                );
+            } else {
+                let _ = writeln!(
+                    o,
+                    "  binding constraint: {}",
+                    if r.binding_constraints.is_empty() {
+                        "—".into()
+                    } else {
+                        r.binding_constraints.join(", ")
+                    }
+                );
+            }
+        }
+        None => {
+            let _ = writeln!(o, "\nNo feasible value in the range.");
+            if let Some(b) = &r.best_infeasible {
+                let _ = writeln!(
+                    o,
+                    "  best value: {:.3} {u} (worst relative slack {:.4}); violated: {}",
+                    b.value,
+                    b.worst_slack,
+                    b.violated.join(", ")
+                );
+                constraint_table(&mut o, &b.evaluation);
+            }
+        }
+    }
+    match r.margin {
+        Some(m) => {
+            let _ = writeln!(
+                o,
+                "Margin at the scenario's value ({:.3} {u}): {m:.3} {u} ({})",
+                r.scenario_value,
+                if m >= 0.0 {
+                    "on the feasible side"
+                } else {
+                    "on the infeasible side"
+                }
+            );
+        }
+        None => {
+            let _ = writeln!(o, "Scenario's value: {:.3} {u}", r.scenario_value);
+        }
+    }
+    if let Some(e) = &r.at_scenario {
+        let _ = writeln!(
+            o,
+            "Constraints at the scenario's value ({}):",
+            if e.feasible { "feasible" } else { "infeasible" }
+        );
+        constraint_table(&mut o, e);
+    }
+    if let Some(e) = &r.evaluation {
+        let _ = writeln!(o, "\nConstraints at the answer:");
+        constraint_table(&mut o, e);
+    }
+    if !r.crossings.is_empty() {
+        let _ = writeln!(
+            o,
+            "\nFeasibility changes seen by the scan (bisected to the tolerance):"
+        );
+        for c in &r.crossings {
+            let _ = writeln!(
+                o,
+                "  {:>12.4} {u}  {:<20} violated on the infeasible side: {}",
+                c.feasible_value,
+                match c.direction {
+                    paradyn_design::Direction::BecomesFeasible => "becomes feasible",
+                    paradyn_design::Direction::BecomesInfeasible => "becomes infeasible",
+                },
+                c.violated.join(", ")
+            );
+        }
+    }
+    let _ = writeln!(o, "\nScan ({} points, adaptive)", r.scan.len());
+    let names: Vec<&str> = model.parachutes.iter().map(|p| p.name.as_str()).collect();
+    let mut head = format!("  {:>12} {:>5} {:>10}", format!("{} {u}", "value"), "ok", "V m/s");
+    for n in &names {
+        head.push_str(&format!(" {:>12}", format!("{n} N")));
+    }
+    head.push_str(&format!(" {:>8} {:>8}  violated", "n g", "slack"));
+    let _ = writeln!(o, "{head}");
+    for row in &r.scan {
+        let mut line = format!(
+            "  {:>12.3} {:>5} {:>10.3}",
+            row.value,
+            if row.feasible { "yes" } else { "no" },
+            row.impact_velocity
+        );
+        for l in &row.peak_loads {
+            line.push_str(&format!(" {:>12}", l.map_or("—".into(), |x| format!("{x:.0}"))));
+        }
+        line.push_str(&format!(
+            " {:>8.2} {:>8.4}  {}",
+            row.load_factor,
+            row.worst_slack,
+            row.violated.join(", ")
+        ));
+        let _ = writeln!(o, "{line}");
+    }
+    if let Some(s) = &r.summary {
+        let _ = writeln!(o, "\nFlight at the answer\n");
+        o.push_str(&text_summary(s));
+    }
+    o
+}
+
+fn scan_csv(r: &SearchReport, col: &str, model: &paradyn_sim::Model) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec![col.to_string(), "feasible".into(), "impact_velocity_m_s".into()];
+    for p in &model.parachutes {
+        head.push(format!("peak_load_{}_N", p.name));
+    }
+    head.extend(["load_factor_g", "worst_relative_slack", "violated"].map(String::from));
+    w.write_record(&head)
+        .map_err(|e| CliError::failed(e.to_string()))?;
+    for row in &r.scan {
+        let mut rec = vec![
+            format!("{}", row.value),
+            row.feasible.to_string(),
+            format!("{}", row.impact_velocity),
+        ];
+        rec.extend(
+            row.peak_loads
+                .iter()
+                .map(|l| l.map_or(String::new(), |x| format!("{x}"))),
+        );
+        rec.push(format!("{}", row.load_factor));
+        rec.push(format!("{}", row.worst_slack));
+        rec.push(row.violated.join("; "));
+        w.write_record(&rec)
+            .map_err(|e| CliError::failed(e.to_string()))?;
+    }
+    let bytes = w.into_inner().map_err(|e| CliError::failed(e.to_string()))?;
+    String::from_utf8(bytes).map_err(|e| CliError::failed(e.to_string()))
+}
+
+fn trace_csv(r: &OptimizeResult) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec!["start".to_string(), "iteration".into(), "best_cost".into()];
+    for v in &r.variables {
+        let unit = if v.unit.is_empty() { "1" } else { v.unit };
+        head.push(format!("{}_{}", v.path, unit.replace('/', "_")));
+    }
+    w.write_record(&head)
+        .map_err(|e| CliError::failed(e.to_string()))?;
+    for t in &r.trace {
+        let mut rec = vec![
+            t.start.to_string(),
+            t.iteration.to_string(),
+            format!("{}", t.best_cost),
+        ];
+        rec.extend(t.best.iter().map(|x| format!("{x}")));
+        w.write_record(&rec)
+            .map_err(|e| CliError::failed(e.to_string()))?;
+    }
+    let bytes = w.into_inner().map_err(|e| CliError::failed(e.to_string()))?;
+    String::from_utf8(bytes).map_err(|e| CliError::failed(e.to_string()))
+}
+
+fn optimize_text(name: &str, r: &OptimizeResult, cons: &Constraints) -> String {
+    let mut o = String::new();
+    let u = r.objective_unit;
+    let _ = writeln!(o, "{name} — optimisation: minimise {:?}", r.objective);
+    let _ = writeln!(o, "Constraints: {}", describe_constraints(cons));
+    let _ = writeln!(o, "Impact velocity: {}", cons.impact_velocity.describe());
+    let _ = writeln!(
+        o,
+        "Canopy mass {}",
+        if r.fixed_canopy_mass {
+            "fixed"
+        } else {
+            "scales with the canopy area"
+        }
+    );
+    let _ = writeln!(
+        o,
+        "\n{}: objective {:.4} {u} (start {:.4} {u})",
+        if r.feasible {
+            "Optimum (feasible)"
+        } else {
+            "No feasible design found; least violating"
+        },
+        r.optimum.objective,
+        r.start.objective
+    );
+    let _ = writeln!(
+        o,
+        "\n  {:<40} {:>12} {:>12} {:>12} {:>12}",
+        "variable", "start", "optimum", "lo", "hi"
+    );
+    for v in &r.variables {
+        let _ = writeln!(
+            o,
+            "  {:<40} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {}{}",
+            v.path,
+            v.start,
+            v.optimum,
+            v.lo,
+            v.hi,
+            v.unit,
+            if v.at_bound { "  (at a bound)" } else { "" }
+        );
+    }
+    let _ = writeln!(o, "\nConstraints at the optimum (active: relative slack < 1e-3):");
+    constraint_table(&mut o, &r.optimum.evaluation);
+    let _ = writeln!(o, "\nConstraints at the start design:");
+    constraint_table(&mut o, &r.start.evaluation);
+    let _ = writeln!(o, "\nStarts");
+    for s in &r.starts {
+        let _ = writeln!(
+            o,
+            "  {} from {:?}: best cost {:.6}{} after {} iterations, {} evaluations ({})",
+            s.index,
+            s.start.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>(),
+            s.best_cost,
+            if s.best_feasible { "" } else { " (infeasible)" },
+            s.iterations,
+            s.evaluations,
+            s.termination
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\nIterations {}, objective evaluations {}, flights {}",
+        r.iterations, r.evaluations, r.flights
+    );
+    if r.failed_evaluations > 0 {
+        let _ = writeln!(
+            o,
+            "Failed evaluations (treated as infeasible): {}; first: {}",
+            r.failed_evaluations,
+            r.first_failure.clone().unwrap_or_default()
+        );
+    }
+    if let Some(s) = &r.optimum.summary {
+        let _ = writeln!(o, "\nFlight at the optimum\n");
+        o.push_str(&text_summary(s));
+    }
+    o
 }
