@@ -83,6 +83,10 @@ struct Env<'a> {
 #[inline]
 fn powi_or_f(x: f64, b_int: Option<i32>, b: f64) -> f64 {
     match b_int {
+        Some(0) => 1.0,
+        Some(1) => x,
+        Some(2) => x * x,
+        Some(3) => x * x * x,
         Some(n) => x.powi(n),
         None => x.powf(b),
     }

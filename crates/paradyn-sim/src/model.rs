@@ -930,3 +930,102 @@ pub fn fixed_times(events: &[Event]) -> Vec<Option<f64>> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn standard() -> Value {
+        serde_json::from_str(include_str!("../../../configs/sirac.json")).unwrap()
+    }
+
+    #[test]
+    fn set_by_param_equals_set_by_path() {
+        // One mechanism: a numeric path set in the JSON (as `--set` does) and the same path
+        // resolved to a Param and set on the validated model give the same model.
+        let cases: &[(&str, Value, f64)] = &[
+            ("release.altitude", json!("400 m"), 400.0),
+            ("release.velocity", json!("50 m/s"), 50.0),
+            ("release.angle", json!("10 deg"), 10f64.to_radians()),
+            ("store.mass", json!("72 kg"), 72.0),
+            ("store.cd", json!(0.25), 0.25),
+            ("parachutes.drag.area", json!("50 m2"), 50.0),
+            ("parachutes.pilot.filling.c", json!(4.5), 4.5),
+            ("parachutes.drag.added_mass_coefficient", json!(0.7), 0.7),
+            ("sequence.timer1.trigger.time", json!("8 s"), 8.0),
+            ("sequence.rocket.trigger.delay", json!("2 s"), 2.0),
+            (
+                "sequence.rocket.actions.0.line_stretch_delay",
+                json!("0.7 s"),
+                0.7,
+            ),
+            ("sequence.timer1.actions.1.impulse.force", json!("0.5 kN"), 500.0),
+            ("atmosphere.temperature_offset", json!("15 K"), 15.0),
+        ];
+        let doc = standard();
+        let base = Model::from_value(&doc).unwrap();
+        for (path, text, si) in cases {
+            let mut edited = doc.clone();
+            paths::set(&mut edited, path, text.clone()).unwrap();
+            let by_path = Model::from_value(&edited).unwrap();
+            let mut by_param = base.clone();
+            let p = base.param(&doc, path).unwrap();
+            by_param.set(p, *si).unwrap();
+            assert!((by_param.get(p) - si).abs() < 1e-12, "{path}");
+            // Compare through the parameter and a full flight (floating-point unit factors).
+            assert!(
+                (by_path.get(p) - si).abs() < 1e-12,
+                "{path}: {} vs {si}",
+                by_path.get(p)
+            );
+            let (a, b) = (
+                crate::fly_summary(&by_path).unwrap(),
+                crate::fly_summary(&by_param).unwrap(),
+            );
+            assert!((a.impact.time - b.impact.time).abs() < 1e-12, "{path}");
+        }
+    }
+
+    #[test]
+    fn param_errors_name_the_path() {
+        let doc = standard();
+        let m = Model::from_value(&doc).unwrap();
+        assert!(m
+            .param(&doc, "parachutes.main.area")
+            .unwrap_err()
+            .to_string()
+            .contains("pilot, drag"));
+        assert!(m.param(&doc, "store.colour").is_err());
+        assert!(m
+            .param(&doc, "sequence.rocket.trigger.time")
+            .unwrap_err()
+            .to_string()
+            .contains("no time trigger"));
+        assert!(
+            m.param(&doc, "atmosphere.density").is_err(),
+            "ISA has no density parameter"
+        );
+        let mut m2 = m.clone();
+        let p = m.param(&doc, "parachutes.drag.area").unwrap();
+        let err = m2.set(p, -1.0).unwrap_err();
+        assert!(err.to_string().contains("parachutes[1].area"), "{err}");
+        assert_eq!(m2, m, "a rejected set leaves the model unchanged");
+    }
+
+    #[test]
+    fn filling_monotonicity_boundaries() {
+        // dS*/dτ = τ [A B τ^(B−2) + 2(1 − A)] ≥ 0 on (0, 1), checked by brute force.
+        let brute = |a: f64, b: f64| {
+            (1..2000).all(|i| {
+                let t = f64::from(i) / 2000.0;
+                a * b * t.powf(b - 1.0) + 2.0 * (1.0 - a) * t >= -1e-12
+            })
+        };
+        for &a in &[-3.0, -1.0, -0.2, 0.0, 0.5, 1.0, 1.2, 2.0, 5.0] {
+            for &b in &[1.0, 1.5, 2.0, 2.5, 3.0, 6.0] {
+                assert_eq!(filling_is_monotone(a, b), brute(a, b), "A={a} B={b}");
+            }
+        }
+    }
+}
