@@ -1,1 +1,35 @@
-//! Design-review reports (being built).
+//! paradyn-report — design-review batches: the base flight, parameter sweeps, Monte-Carlo
+//! dispersions and the designer's studies, turned into tables, SVG figures and an HTML /
+//! Markdown report.
+//!
+//! Pure-ish: no file is opened or written here. The binary reads the batch file and the base
+//! scenario, hands their texts to [`spec::BatchFile::parse`] and [`spec::Batch::resolve`],
+//! runs [`study::run_batch`] (in parallel on the current rayon pool, with callbacks for
+//! progress and for storing each study as it finishes), and writes the files of
+//! [`report::build`].
+pub mod error;
+pub mod figure;
+pub mod report;
+pub mod spec;
+pub mod stats;
+pub mod study;
+pub mod table;
+
+pub use error::{Error, Result};
+pub use report::{build, File, Report, RunInfo};
+pub use spec::{Batch, BatchFile};
+pub use study::{run_batch, Hooks, Status, StudyResult};
+
+/// Run `f` on a rayon pool of `jobs` threads (all cores when `None`). The results of the
+/// studies do not depend on the number of threads.
+pub fn with_jobs<R: Send>(jobs: Option<usize>, f: impl FnOnce() -> R + Send) -> Result<R> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = jobs {
+        if j == 0 {
+            return Err(Error::invalid("--jobs", "must be at least 1"));
+        }
+        b = b.num_threads(j);
+    }
+    let pool = b.build().map_err(|e| Error::failed("thread pool", e))?;
+    Ok(pool.install(f))
+}

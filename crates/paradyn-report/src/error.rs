@@ -1,0 +1,52 @@
+//! The report crate's one error enum.
+
+/// Everything paradyn-report can fail with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// The batch file (or a study in it) is invalid. `path` is a field path like
+    /// `studies[2].dispersions[0].sd`.
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+    /// The base scenario or an override is invalid (the simulator's message, with where it came from).
+    #[error("{context}: {source}")]
+    Scenario {
+        context: String,
+        source: paradyn_sim::Error,
+    },
+    /// A flight or a study failed.
+    #[error("{context}: {message}")]
+    Failed { context: String, message: String },
+    /// Drawing a figure failed.
+    #[error("figure {figure}: {message}")]
+    Plot { figure: String, message: String },
+    /// A stored study (for `--resume`) could not be read back.
+    #[error("stored study {name}: {message}")]
+    Stored { name: String, message: String },
+}
+
+impl Error {
+    /// An error in the input (exit 2) rather than a failed computation (exit 1).
+    pub fn is_input(&self) -> bool {
+        match self {
+            Self::Invalid { .. } => true,
+            Self::Scenario { source, .. } => source.is_input(),
+            _ => false,
+        }
+    }
+
+    pub(crate) fn invalid(path: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Invalid {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+
+    pub(crate) fn failed(context: impl Into<String>, message: impl std::fmt::Display) -> Self {
+        Self::Failed {
+            context: context.into(),
+            message: message.to_string(),
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;

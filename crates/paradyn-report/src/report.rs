@@ -1,0 +1,470 @@
+//! The report: from a batch and its study results, every output file as a name and its
+//! contents — `report.html` (self-contained: inline SVG and CSS, one small inline script that
+//! checks the figures were drawn, no network), `report.md`, `figures/*.svg`, `data/*.csv`,
+//! `summary.json` and the resolved inputs. Writing them is the binary's job.
+use serde_json::{json, Value};
+
+use crate::figure;
+use crate::spec::Batch;
+use crate::study::{Status, StudyResult};
+use crate::table::{esc, fmt_num, Table};
+
+/// What the binary knows about the run, recorded so the report can be reproduced.
+#[derive(Debug, Clone)]
+pub struct RunInfo {
+    pub tool_version: String,
+    /// The batch file as given on the command line, and its text.
+    pub batch_path: String,
+    pub batch_text: String,
+    /// The base scenario's path (as resolved) and its text.
+    pub scenario_path: String,
+    pub scenario_text: String,
+    /// The command line, for the record.
+    pub command: String,
+}
+
+/// One output file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct File {
+    /// Relative to the output directory, `/`-separated.
+    pub name: String,
+    pub contents: Vec<u8>,
+}
+
+/// Every file of a report.
+#[derive(Debug, Clone, Default)]
+pub struct Report {
+    pub files: Vec<File>,
+    /// Figures that could not be drawn (the report says so too).
+    pub figure_errors: Vec<String>,
+}
+
+impl Report {
+    pub fn get(&self, name: &str) -> Option<&[u8]> {
+        self.files
+            .iter()
+            .find(|f| f.name == name)
+            .map(|f| f.contents.as_slice())
+    }
+}
+
+/// The model's value for a comparison: `STUDY:/pointer` into a study's summary.
+fn lookup(results: &[StudyResult], spec: &str) -> Option<f64> {
+    let (study, ptr) = spec.split_once(':')?;
+    let r = results.iter().find(|r| r.name == study)?;
+    r.summary.pointer(ptr)?.as_f64()
+}
+
+/// The text of the method notes for a study kind.
+fn method(kind: &str) -> Option<&'static str> {
+    match kind {
+        "monte-carlo" => Some(
+            "Method. Sample i draws from its own Xoshiro256++ generator seeded with SplitMix64(SplitMix64(seed) + i), \
+             so the samples do not depend on --jobs or on the order they run in. Each dispersion adds a normal (sd), \
+             uniform (± half width) or symmetric triangular (± half width) deviate to the nominal value; a percentage is \
+             of the nominal value. A sample the model rejects, or whose flight fails, is recorded with its error and left \
+             out of the statistics. Percentiles: linear interpolation between order statistics (type 7). Probabilities of \
+             breaking a limit: Wilson score intervals. Minimum firing height with probability q: for each sample, a bisection \
+             of the release height on that sample's model (feasibility by the designer's constraint evaluation) gives the \
+             sample's own lowest release height meeting every limit (+∞ if none in the range); the estimate is the empirical q-quantile, and the upper confidence bound \
+             is the order statistic of the smallest rank r with P(Binomial(N, q) ≤ r − 1) ≥ confidence (distribution \
+             free). Every sample is then flown again at that bound and the fraction breaking a limit is reported with \
+             its Wilson interval, which checks the claim without assuming that feasibility is monotone in height.",
+        ),
+        "sweep" => Some("One flight per grid point; a point whose values the model rejects or whose flight fails is recorded with its error."),
+        "flight" => Some(
+            "The base flight with its trajectory at a fixed interval plus a row at each event. Opening figures: \
+             drag area of store and deployed canopies, added mass (eq. 8) and opening load (eq. 5) from just before \
+             filling starts until after the canopy is fully open.",
+        ),
+        _ => None,
+    }
+}
+
+/// Build every output file.
+pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
+    let mut rep = Report::default();
+    let mut svgs: Vec<(String, String, String, String)> = Vec::new(); // (study, name, title/caption, svg)
+    for r in results {
+        for f in &r.figures {
+            match figure::render(f) {
+                Ok(svg) => {
+                    rep.files.push(File {
+                        name: format!("figures/{}.svg", f.name),
+                        contents: svg.clone().into_bytes(),
+                    });
+                    svgs.push((r.name.clone(), f.name.clone(), f.caption.clone(), svg));
+                }
+                Err(e) => rep.figure_errors.push(e.to_string()),
+            }
+        }
+        for t in &r.tables {
+            rep.files.push(File {
+                name: format!("data/{}.csv", t.name),
+                contents: t.to_csv().into_bytes(),
+            });
+        }
+    }
+    let comparisons: Vec<Value> = batch
+        .comparisons
+        .iter()
+        .map(|c| {
+            let m = lookup(results, &c.model);
+            json!({"what": c.what, "paper": c.paper, "model": m, "unit": c.unit,
+                   "difference_percent": m.map(|m| (m - c.paper) / c.paper * 100.0), "note": c.note})
+        })
+        .collect();
+    let mut cmp_table = Table::new(
+        "comparison-paper",
+        "The paper's numbers against the model's",
+        &["quantity", "paper", "model", "unit", "difference_%", "note"],
+    );
+    for (c, v) in batch.comparisons.iter().zip(&comparisons) {
+        cmp_table.rows.push(vec![
+            c.what.as_str().into(),
+            c.paper.into(),
+            v["model"].as_f64().into(),
+            c.unit.as_str().into(),
+            v["difference_percent"].as_f64().into(),
+            c.note
+                .clone()
+                .map_or(crate::table::Cell::Empty, crate::table::Cell::Text),
+        ]);
+    }
+    if !batch.comparisons.is_empty() {
+        rep.files.push(File {
+            name: "data/comparison-paper.csv".into(),
+            contents: cmp_table.to_csv().into_bytes(),
+        });
+    }
+    let failed: Vec<&StudyResult> = results.iter().filter(|r| r.status == Status::Failed).collect();
+    let summary = json!({
+        "tool": "paradyn",
+        "version": info.tool_version,
+        "batch": info.batch_path,
+        "scenario": info.scenario_path,
+        "name": batch.name,
+        "overrides": batch.overrides.iter().map(|(p, v)| json!({"path": p, "value": v})).collect::<Vec<_>>(),
+        "limits": batch.limits,
+        "limits_source": batch.limits_source,
+        "studies": results.iter().map(|r| json!({
+            "name": r.name, "kind": r.kind, "status": r.status, "error": r.error,
+            "failed_items": r.failed_items, "failure_examples": r.failure_examples,
+            "findings": r.findings, "summary": r.summary,
+            "tables": r.tables.iter().map(|t| format!("data/{}.csv", t.name)).collect::<Vec<_>>(),
+            "figures": r.figures.iter().map(|f| format!("figures/{}.svg", f.name)).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "comparisons": comparisons,
+        "figure_errors": rep.figure_errors,
+    });
+    rep.files.push(File {
+        name: "summary.json".into(),
+        contents: format!("{}\n", serde_json::to_string_pretty(&summary).unwrap_or_default()).into_bytes(),
+    });
+    rep.files.push(File {
+        name: "inputs/batch.json".into(),
+        contents: info.batch_text.clone().into_bytes(),
+    });
+    rep.files.push(File {
+        name: "inputs/scenario.json".into(),
+        contents: info.scenario_text.clone().into_bytes(),
+    });
+    rep.files.push(File {
+        name: "inputs/resolved-scenario.json".into(),
+        contents: format!(
+            "{}\n",
+            serde_json::to_string_pretty(&batch.base_doc).unwrap_or_default()
+        )
+        .into_bytes(),
+    });
+    let manifest = json!({
+        "tool": "paradyn", "version": info.tool_version, "command": info.command,
+        "batch": info.batch_path, "scenario": info.scenario_path,
+        "overrides": batch.overrides.iter().map(|(p, v)| json!({"path": p, "value": v})).collect::<Vec<_>>(),
+        "reproduce": format!("paradyn batch inputs/batch.json --out NEW_DIR  (with inputs/scenario.json at the batch's \"scenario\" path)"),
+    });
+    rep.files.push(File {
+        name: "inputs/manifest.json".into(),
+        contents: format!(
+            "{}\n",
+            serde_json::to_string_pretty(&manifest).unwrap_or_default()
+        )
+        .into_bytes(),
+    });
+    rep.files.push(File {
+        name: "report.md".into(),
+        contents: markdown(batch, results, info, &failed, &cmp_table, &rep.figure_errors).into_bytes(),
+    });
+    rep.files.push(File {
+        name: "report.html".into(),
+        contents: html(
+            batch,
+            results,
+            info,
+            &failed,
+            &cmp_table,
+            &svgs,
+            &rep.figure_errors,
+        )
+        .into_bytes(),
+    });
+    rep
+}
+
+fn limits_text(batch: &Batch) -> Vec<String> {
+    let c = &batch.limits;
+    let mut v = Vec::new();
+    if let Some(l) = c.max_impact_velocity {
+        v.push(format!(
+            "impact velocity ≤ {l} m/s ({})",
+            c.impact_velocity.describe()
+        ));
+    }
+    for l in &c.max_opening_load {
+        v.push(format!(
+            "peak opening load of {} ≤ {} kN",
+            l.parachute,
+            fmt_num(l.limit / 1000.0)
+        ));
+    }
+    if let Some(l) = c.max_load_factor {
+        v.push(format!("load factor ≤ {l} g"));
+    }
+    if c.require_deployments {
+        v.push("every deployment fires and starts filling before impact".into());
+    }
+    v
+}
+
+fn markdown(
+    batch: &Batch,
+    results: &[StudyResult],
+    info: &RunInfo,
+    failed: &[&StudyResult],
+    cmp: &Table,
+    fig_errors: &[String],
+) -> String {
+    let mut s = format!("# {}\n\n", batch.name);
+    s.push_str(&format!(
+        "paradyn {} — batch `{}`, base scenario `{}`. Inputs as run: `inputs/`.\n\n",
+        info.tool_version, info.batch_path, info.scenario_path
+    ));
+    if !batch.overrides.is_empty() {
+        s.push_str("Overrides: ");
+        let o: Vec<String> = batch
+            .overrides
+            .iter()
+            .map(|(p, v)| format!("`{p} = {v}`"))
+            .collect();
+        s.push_str(&o.join(", "));
+        s.push_str("\n\n");
+    }
+    s.push_str(&format!(
+        "Limits ({}): {}.\n\n",
+        batch.limits_source,
+        limits_text(batch).join("; ")
+    ));
+    if !failed.is_empty() {
+        s.push_str("**Failed studies:**\n\n");
+        for r in failed {
+            s.push_str(&format!(
+                "- {} ({}): {}\n",
+                r.name,
+                r.kind,
+                r.error.clone().unwrap_or_default()
+            ));
+        }
+        s.push('\n');
+    }
+    for e in fig_errors {
+        s.push_str(&format!("**Figure not drawn:** {e}\n\n"));
+    }
+    if !batch.notes.is_empty() || !cmp.rows.is_empty() {
+        s.push_str("## Notes\n\n");
+        for n in &batch.notes {
+            s.push_str(&format!("{n}\n\n"));
+        }
+        if !cmp.rows.is_empty() {
+            s.push_str(&cmp.to_markdown());
+        }
+    }
+    for r in results {
+        s.push_str(&format!("## {} ({})\n\n", r.name, r.kind));
+        if let Some(e) = &r.error {
+            s.push_str(&format!("**Failed:** {e}\n\n"));
+            continue;
+        }
+        for f in &r.findings {
+            s.push_str(&format!("- {f}\n"));
+        }
+        if r.failed_items > 0 {
+            s.push_str(&format!("- {} items failed, e.g.:\n", r.failed_items));
+            for e in &r.failure_examples {
+                s.push_str(&format!("  - {e}\n"));
+            }
+        }
+        s.push('\n');
+        if let Some(m) = method(&r.kind) {
+            s.push_str(&format!("{m}\n\n"));
+        }
+        for f in &r.figures {
+            s.push_str(&format!("![{}](figures/{}.svg)\n\n", f.title, f.name));
+            if !f.caption.is_empty() {
+                s.push_str(&format!("*{}*\n\n", f.caption));
+            }
+        }
+        for t in &r.tables {
+            s.push_str(&t.to_markdown());
+        }
+        s.push_str(&format!("Run time: {:.2} s.\n\n", r.elapsed_s));
+    }
+    s
+}
+
+const CSS: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
+h1{font-size:1.7em}h2{margin-top:2em;border-bottom:1px solid #ccc}\
+table{border-collapse:collapse;font-size:.85em;margin:.5em 0}th,td{border:1px solid #ccc;padding:2px 6px}th{background:#f3f3f3}\
+td.n{text-align:right;font-variant-numeric:tabular-nums}.caption{margin-bottom:0}.note{font-size:.85em;color:#555}\
+figure{margin:1em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:.85em;color:#555}\
+.failed{background:#fee;border:1px solid #c33;padding:.5em}.method{font-size:.9em;color:#333;background:#f8f8f8;padding:.5em}";
+
+/// Checks every inline figure has a size and drawn content, and records the result on <body>
+/// (`data-figures="ok"`, `data-figures-count`), for the headless-browser test.
+const SCRIPT: &str = "(function(){var s=document.querySelectorAll('figure svg');var bad=0;\
+for(var i=0;i<s.length;i++){var r=s[i].getBoundingClientRect();var k=s[i].querySelectorAll('path,polyline,line,circle,rect,text').length;\
+if(!(r.width>0&&r.height>0&&k>0)){bad++;s[i].setAttribute('data-drawn','no');}else{s[i].setAttribute('data-drawn','yes');}}\
+document.body.setAttribute('data-figures',bad===0?'ok':'bad');document.body.setAttribute('data-figures-count',String(s.length));\
+document.body.setAttribute('data-figures-bad',String(bad));})();";
+
+fn strip_xml_decl(svg: &str) -> &str {
+    match svg.find("<svg") {
+        Some(i) => &svg[i..],
+        None => svg,
+    }
+}
+
+fn html(
+    batch: &Batch,
+    results: &[StudyResult],
+    info: &RunInfo,
+    failed: &[&StudyResult],
+    cmp: &Table,
+    svgs: &[(String, String, String, String)],
+    fig_errors: &[String],
+) -> String {
+    let mut s = String::new();
+    s.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
+    s.push_str(&format!(
+        "<title>{}</title><style>{CSS}</style></head><body>\n",
+        esc(&batch.name)
+    ));
+    s.push_str(&format!("<h1>{}</h1>\n", esc(&batch.name)));
+    s.push_str(&format!(
+        "<p>paradyn {} — batch <code>{}</code>, base scenario <code>{}</code>. Inputs as run: <a href=\"inputs/manifest.json\">inputs/</a>; all numbers: <a href=\"summary.json\">summary.json</a>.</p>\n",
+        esc(&info.tool_version),
+        esc(&info.batch_path),
+        esc(&info.scenario_path)
+    ));
+    if !batch.overrides.is_empty() {
+        let o: Vec<String> = batch
+            .overrides
+            .iter()
+            .map(|(p, v)| format!("<code>{} = {}</code>", esc(p), esc(&v.to_string())))
+            .collect();
+        s.push_str(&format!("<p>Overrides: {}</p>\n", o.join(", ")));
+    }
+    s.push_str(&format!(
+        "<p>Limits ({}): {}.</p>\n",
+        esc(&batch.limits_source),
+        esc(&limits_text(batch).join("; "))
+    ));
+    if !failed.is_empty() || !fig_errors.is_empty() {
+        s.push_str("<div class=\"failed\"><b>Failed:</b><ul>");
+        for r in failed {
+            s.push_str(&format!(
+                "<li>{} ({}): {}</li>",
+                esc(&r.name),
+                esc(&r.kind),
+                esc(&r.error.clone().unwrap_or_default())
+            ));
+        }
+        for e in fig_errors {
+            s.push_str(&format!("<li>{}</li>", esc(e)));
+        }
+        s.push_str("</ul></div>\n");
+    }
+    s.push_str("<h2>Contents</h2><ul>");
+    if !batch.notes.is_empty() || !cmp.rows.is_empty() {
+        s.push_str("<li><a href=\"#notes\">Notes</a></li>");
+    }
+    for r in results {
+        s.push_str(&format!(
+            "<li><a href=\"#study-{0}\">{0}</a> ({1}){2}</li>",
+            esc(&r.name),
+            esc(&r.kind),
+            if r.status == Status::Failed {
+                " — failed"
+            } else {
+                ""
+            }
+        ));
+    }
+    s.push_str("</ul>\n");
+    if !batch.notes.is_empty() || !cmp.rows.is_empty() {
+        s.push_str("<h2 id=\"notes\">Notes</h2>\n");
+        for n in &batch.notes {
+            s.push_str(&format!("<p>{}</p>\n", esc(n)));
+        }
+        if !cmp.rows.is_empty() {
+            s.push_str(&cmp.to_html());
+        }
+    }
+    for r in results {
+        s.push_str(&format!(
+            "<h2 id=\"study-{0}\">{0} <small>({1})</small></h2>\n",
+            esc(&r.name),
+            esc(&r.kind)
+        ));
+        if let Some(e) = &r.error {
+            s.push_str(&format!("<p class=\"failed\"><b>Failed:</b> {}</p>\n", esc(e)));
+            continue;
+        }
+        s.push_str("<ul>");
+        for f in &r.findings {
+            s.push_str(&format!("<li>{}</li>", esc(f)));
+        }
+        if r.failed_items > 0 {
+            s.push_str(&format!("<li>{} items failed, e.g.:<ul>", r.failed_items));
+            for e in &r.failure_examples {
+                s.push_str(&format!("<li>{}</li>", esc(e)));
+            }
+            s.push_str("</ul></li>");
+        }
+        s.push_str("</ul>\n");
+        if let Some(m) = method(&r.kind) {
+            s.push_str(&format!("<p class=\"method\">{}</p>\n", esc(m)));
+        }
+        for (study, name, caption, svg) in svgs {
+            if study != &r.name {
+                continue;
+            }
+            s.push_str(&format!(
+                "<figure id=\"fig-{}\">{}<figcaption>{} <a href=\"figures/{}.svg\">figures/{}.svg</a></figcaption></figure>\n",
+                esc(name),
+                strip_xml_decl(svg),
+                esc(caption),
+                esc(name),
+                esc(name)
+            ));
+        }
+        for t in &r.tables {
+            s.push_str(&t.to_html());
+        }
+        s.push_str(&format!(
+            "<p class=\"note\">Run time: {:.2} s.</p>\n",
+            r.elapsed_s
+        ));
+    }
+    s.push_str(&format!("<script>{SCRIPT}</script>\n</body></html>\n"));
+    s
+}

@@ -1,0 +1,858 @@
+//! The batch file: what a design review runs. Raw serde structs that mirror the JSON, then
+//! [`Batch::resolve`] checks every field once against the base scenario (paths, units, ranges)
+//! so that the studies only see validated input. Unknown fields are errors with their path.
+//!
+//! The library never opens a file: the binary reads the batch file and the base scenario and
+//! hands both texts here.
+use serde::Deserialize;
+use serde_json::Value;
+
+use paradyn_sim::units::{self, Dimension};
+use paradyn_sim::{paths, scenario, Model, Param};
+
+use paradyn_design::{Constraints, DesignError, DesignSection};
+
+use crate::error::{Error, Result};
+
+/// Largest number of points a sweep grid may have.
+pub const MAX_SWEEP_POINTS: usize = 100_000;
+/// Largest number of Monte-Carlo samples.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// The batch file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BatchFile {
+    /// Title of the report (the scenario's name if absent).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The base scenario, relative to the batch file.
+    pub scenario: String,
+    /// Overrides applied to the base scenario: `{"PATH": VALUE}` or `["PATH=VALUE", ..]`.
+    #[serde(default)]
+    pub set: Option<Value>,
+    /// Design limits checked by sweeps and the Monte Carlo and passed to the designer, in the
+    /// format of a scenario's `design` section. Absent: the base scenario's `design` section;
+    /// absent too: no limits (only "every deployment fires").
+    #[serde(default)]
+    pub limits: Option<Value>,
+    /// The studies, run in parallel; names must be unique.
+    pub studies: Vec<Value>,
+    /// Paragraphs (Markdown-free plain text) printed in the report's "Notes" section.
+    #[serde(default)]
+    pub notes: Vec<String>,
+    /// Published values set against the model's: `model` is `"STUDY:/json/pointer"` into that
+    /// study's summary in `summary.json`.
+    #[serde(default)]
+    pub comparisons: Vec<Comparison>,
+}
+
+/// A published number and where the model's counterpart is.
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Comparison {
+    pub what: String,
+    pub paper: f64,
+    pub unit: String,
+    pub model: String,
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+/// A validated batch.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    pub name: String,
+    /// The base scenario's JSON with the batch overrides applied.
+    pub base_doc: Value,
+    pub base_model: Model,
+    /// The batch overrides as `(path, value)`, in the order applied.
+    pub overrides: Vec<(String, Value)>,
+    pub limits: Constraints,
+    /// Where the limits came from (for the report).
+    pub limits_source: String,
+    /// The designer's altitude range and tolerance from the limits, if given.
+    pub design_section: DesignSection,
+    pub studies: Vec<Study>,
+    pub notes: Vec<String>,
+    pub comparisons: Vec<Comparison>,
+}
+
+/// One validated study.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub name: String,
+    /// The study as written (compared by `--resume`).
+    pub raw: Value,
+    /// The scenario this study flies (base + batch overrides + study overrides).
+    pub doc: Value,
+    pub model: Model,
+    /// The limits this study checks: its own `limits` if given, else the batch's.
+    pub limits: Constraints,
+    pub kind: Kind,
+}
+
+/// What a study does.
+#[derive(Debug, Clone)]
+pub enum Kind {
+    Flight(FlightSpec),
+    Sweep(SweepSpec),
+    MonteCarlo(MonteCarloSpec),
+    /// A designer study (`min-altitude`, `latest-opening`, `optimize`, `sensitivity`): its
+    /// options are read by [`crate::study::design`].
+    Design {
+        kind: String,
+        options: Value,
+    },
+}
+
+impl Kind {
+    pub fn name(&self) -> &str {
+        match self {
+            Kind::Flight(_) => "flight",
+            Kind::Sweep(_) => "sweep",
+            Kind::MonteCarlo(_) => "monte-carlo",
+            Kind::Design { kind, .. } => kind,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct FlightSpec {
+    /// Trajectory output interval (s).
+    pub output_interval: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct SweepAxis {
+    pub path: String,
+    pub param: Param,
+    /// Values in SI.
+    pub values: Vec<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct SweepSpec {
+    pub axes: Vec<SweepAxis>,
+}
+
+/// How a dispersion's width is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Width {
+    Absolute(f64),
+    /// A fraction of the nominal value (`"5 %"` → 0.05).
+    Relative(f64),
+}
+
+impl Width {
+    pub fn resolve(self, nominal: f64) -> f64 {
+        match self {
+            Width::Absolute(w) => w,
+            Width::Relative(f) => (f * nominal).abs(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Distribution {
+    /// Normal about the nominal value, standard deviation `sd`.
+    Normal { sd: Width },
+    /// Uniform on nominal ± half_width.
+    Uniform { half_width: Width },
+    /// Symmetric triangular on nominal ± half_width, mode at the nominal value.
+    Triangular { half_width: Width },
+}
+
+#[derive(Debug, Clone)]
+pub struct Dispersion {
+    pub path: String,
+    pub param: Param,
+    pub nominal: f64,
+    pub distribution: Distribution,
+    /// As written, for the report.
+    pub text: String,
+}
+
+#[derive(Debug, Clone)]
+pub struct MinHeightSpec {
+    /// Probability with which the firing height must meet the limits (0.99).
+    pub probability: f64,
+    /// One-sided confidence of the upper bound on that quantile (0.95).
+    pub confidence: f64,
+    /// Search range of the release altitude (m).
+    pub from: f64,
+    pub to: f64,
+    /// Bisection tolerance (m).
+    pub tolerance: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct MonteCarloSpec {
+    pub samples: usize,
+    pub seed: u64,
+    pub dispersions: Vec<Dispersion>,
+    pub min_height: Option<MinHeightSpec>,
+    /// Confidence level of the two-sided intervals on probabilities (0.95).
+    pub confidence: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FlightFile {
+    #[allow(dead_code)]
+    name: String,
+    #[allow(dead_code)]
+    kind: String,
+    #[serde(default)]
+    set: Option<Value>,
+    #[serde(default)]
+    output_interval: Option<Value>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    #[allow(dead_code)]
+    name: String,
+    #[allow(dead_code)]
+    kind: String,
+    #[serde(default)]
+    set: Option<Value>,
+    paths: Vec<AxisFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AxisFile {
+    path: String,
+    #[serde(default)]
+    values: Option<Vec<Value>>,
+    #[serde(default)]
+    from: Option<Value>,
+    #[serde(default)]
+    to: Option<Value>,
+    #[serde(default)]
+    steps: Option<usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MonteCarloFile {
+    #[allow(dead_code)]
+    name: String,
+    #[allow(dead_code)]
+    kind: String,
+    #[serde(default)]
+    set: Option<Value>,
+    samples: usize,
+    seed: u64,
+    dispersions: Vec<DispersionFile>,
+    #[serde(default)]
+    min_height: Option<MinHeightFile>,
+    #[serde(default)]
+    confidence: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DispersionFile {
+    path: String,
+    distribution: String,
+    #[serde(default)]
+    sd: Option<Value>,
+    #[serde(default)]
+    half_width: Option<Value>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MinHeightFile {
+    probability: f64,
+    #[serde(default)]
+    confidence: Option<f64>,
+    from: Value,
+    to: Value,
+    #[serde(default)]
+    tolerance: Option<Value>,
+}
+
+/// Deserialize `v` into `T`, naming the failing field below `prefix`.
+fn typed<T: serde::de::DeserializeOwned>(v: &Value, prefix: &str) -> Result<T> {
+    serde_path_to_error::deserialize(v.clone()).map_err(|e| {
+        let inner = e.path().to_string();
+        let path = if inner == "." || inner.is_empty() {
+            prefix.to_string()
+        } else if prefix.is_empty() {
+            inner
+        } else {
+            format!("{prefix}.{inner}")
+        };
+        Error::invalid(path, e.into_inner().to_string())
+    })
+}
+
+fn quantity(v: &Value, dim: Dimension, path: &str) -> Result<f64> {
+    units::parse_value(v, dim).map_err(|e| Error::invalid(path, e.to_string()))
+}
+
+/// A width: a quantity of `dim` or a percentage of the nominal value (`"5 %"`).
+fn width(v: &Value, dim: Dimension, path: &str) -> Result<Width> {
+    let w = match v.as_str().map(str::trim) {
+        Some(s) if s.ends_with('%') => {
+            let num = s.trim_end_matches('%').trim();
+            let f: f64 = num
+                .parse()
+                .map_err(|_| Error::invalid(path, format!("{s:?}: expected a percentage like \"5 %\"")))?;
+            Width::Relative(f / 100.0)
+        }
+        _ => Width::Absolute(quantity(v, dim, path)?),
+    };
+    let x = match w {
+        Width::Absolute(x) | Width::Relative(x) => x,
+    };
+    if !(x.is_finite() && x >= 0.0) {
+        return Err(Error::invalid(
+            path,
+            format!("must be finite and not negative, found {x}"),
+        ));
+    }
+    Ok(w)
+}
+
+/// Read overrides: an object `{"PATH": VALUE}` or a list of `"PATH=VALUE"` strings (as `--set`).
+pub fn overrides(v: &Option<Value>, path: &str) -> Result<Vec<(String, Value)>> {
+    match v {
+        None | Some(Value::Null) => Ok(Vec::new()),
+        Some(Value::Object(map)) => Ok(map.iter().map(|(k, v)| (k.clone(), v.clone())).collect()),
+        Some(Value::Array(items)) => items
+            .iter()
+            .enumerate()
+            .map(|(i, it)| {
+                let p = format!("{path}[{i}]");
+                let s = it
+                    .as_str()
+                    .ok_or_else(|| Error::invalid(&p, "expected a string \"PATH=VALUE\""))?;
+                paths::parse_override(s).map_err(|e| Error::invalid(&p, e.to_string()))
+            })
+            .collect(),
+        Some(_) => Err(Error::invalid(
+            path,
+            "expected an object {\"PATH\": VALUE} or a list of \"PATH=VALUE\" strings",
+        )),
+    }
+}
+
+/// The path of the wind profile's scale factor. It is a model parameter, not a field of the
+/// scenario: once a scenario has a wind table, `paths::resolve` reads `wind.scale` as an
+/// element of that array and fails, so it is handled here (on the model) instead.
+pub const WIND_SCALE: &str = "wind.scale";
+
+/// Apply overrides to the JSON; `wind.scale` ones are returned to be set on the model.
+fn apply(doc: &mut Value, ovr: &[(String, Value)], where_: &str) -> Result<Vec<(String, Value)>> {
+    let mut later = Vec::new();
+    for (p, v) in ovr {
+        if p.trim() == WIND_SCALE {
+            later.push((p.clone(), v.clone()));
+            continue;
+        }
+        paths::set(doc, p, v.clone())
+            .map_err(|e| Error::invalid(format!("{where_} {p:?}"), e.to_string()))?;
+    }
+    Ok(later)
+}
+
+/// Set the model-level overrides returned by [`apply`].
+fn apply_model(model: &mut Model, later: &[(String, Value)], where_: &str) -> Result<()> {
+    for (p, v) in later {
+        let at = format!("{where_} {p:?}");
+        let x = quantity(v, Dimension::Dimensionless, &at)?;
+        model
+            .set(Param::WindScale, x)
+            .map_err(|e| Error::invalid(&at, e.to_string()))?;
+    }
+    Ok(())
+}
+
+fn param(model: &Model, doc: &Value, path: &str, field: &str) -> Result<Param> {
+    if path.trim() == WIND_SCALE {
+        return Ok(Param::WindScale);
+    }
+    model
+        .param(doc, path)
+        .map_err(|e| Error::invalid(field, e.to_string()))
+}
+
+impl BatchFile {
+    /// Parse the batch file's text.
+    pub fn parse(text: &str) -> Result<Self> {
+        let v: Value = serde_json::from_str(text).map_err(|e| {
+            Error::invalid(
+                format!("line {}, column {}", e.line(), e.column()),
+                format!("invalid JSON: {e}"),
+            )
+        })?;
+        typed(&v, "")
+    }
+}
+
+impl Batch {
+    /// Validate a batch against its base scenario's text. `scenario_label` names the scenario
+    /// file in messages.
+    pub fn resolve(file: &BatchFile, scenario_text: &str, scenario_label: &str) -> Result<Self> {
+        let mut doc = scenario::parse_json(scenario_text).map_err(|e| Error::Scenario {
+            context: scenario_label.to_string(),
+            source: e,
+        })?;
+        let ovr = overrides(&file.set, "set")?;
+        let base_later = apply(&mut doc, &ovr, "set")?;
+        let mut base_model = Model::from_value(&doc).map_err(|e| Error::Scenario {
+            context: if ovr.is_empty() {
+                scenario_label.to_string()
+            } else {
+                format!("{scenario_label} (with the batch's set overrides)")
+            },
+            source: e,
+        })?;
+        apply_model(&mut base_model, &base_later, "set")?;
+        let (limits, design_section, limits_source) =
+            resolve_limits(file.limits.as_ref(), &doc, &base_model)?;
+        if file.studies.is_empty() {
+            return Err(Error::invalid("studies", "the batch has no studies"));
+        }
+        let mut studies: Vec<Study> = Vec::new();
+        for (i, raw) in file.studies.iter().enumerate() {
+            let st = resolve_study(raw, i, &doc, &base_later, &limits)?;
+            if studies.iter().any(|s| s.name == st.name) {
+                return Err(Error::invalid(
+                    format!("studies[{i}].name"),
+                    format!("{:?} is used by two studies", st.name),
+                ));
+            }
+            if let Kind::Design { kind, options } = &st.kind {
+                crate::study::design::validate(&st, kind, options)?;
+            }
+            studies.push(st);
+        }
+        for (i, c) in file.comparisons.iter().enumerate() {
+            let ok = c
+                .model
+                .split_once(':')
+                .is_some_and(|(s, p)| studies.iter().any(|st| st.name == s) && p.starts_with('/'));
+            if !ok {
+                return Err(Error::invalid(
+                    format!("comparisons[{i}].model"),
+                    format!(
+                        "{:?}: expected \"STUDY:/json/pointer\" naming a study of this batch",
+                        c.model
+                    ),
+                ));
+            }
+        }
+        Ok(Self {
+            name: file.name.clone().unwrap_or_else(|| base_model.name.clone()),
+            base_doc: doc,
+            base_model,
+            overrides: ovr,
+            limits,
+            limits_source,
+            design_section,
+            studies,
+            notes: file.notes.clone(),
+            comparisons: file.comparisons.clone(),
+        })
+    }
+}
+
+fn resolve_limits(
+    l: Option<&Value>,
+    doc: &Value,
+    model: &Model,
+) -> Result<(Constraints, DesignSection, String)> {
+    let (v, prefix, source) = match (l, doc.get("design")) {
+        (Some(v), _) => (v, "limits", "the batch file's limits".to_string()),
+        (None, Some(v)) if !v.is_null() => (v, "design", "the base scenario's design section".to_string()),
+        _ => {
+            return Ok((
+                Constraints::default(),
+                DesignSection::default(),
+                "none given (only: every deployment fires before impact)".to_string(),
+            ))
+        }
+    };
+    let sec = DesignSection::from_value(v, model).map_err(|e| match e {
+        DesignError::Invalid { path, message } => {
+            let path = match path.strip_prefix("design") {
+                Some(rest) => format!("{prefix}{rest}"),
+                None => path,
+            };
+            Error::invalid(path, message)
+        }
+        other => Error::invalid(prefix, other.to_string()),
+    })?;
+    let c = Constraints {
+        max_impact_velocity: sec.max_impact_velocity,
+        impact_velocity: sec.impact_velocity.unwrap_or_default(),
+        max_opening_load: sec.max_opening_load.clone(),
+        max_load_factor: sec.max_load_factor,
+        require_deployments: sec.require_deployments.unwrap_or(true),
+    };
+    Ok((c, sec, source))
+}
+
+fn resolve_study(
+    raw: &Value,
+    i: usize,
+    base: &Value,
+    base_later: &[(String, Value)],
+    batch_limits: &Constraints,
+) -> Result<Study> {
+    let at = format!("studies[{i}]");
+    let obj = raw
+        .as_object()
+        .ok_or_else(|| Error::invalid(&at, "expected an object with \"name\" and \"kind\""))?;
+    let name = obj
+        .get("name")
+        .and_then(Value::as_str)
+        .ok_or_else(|| Error::invalid(format!("{at}.name"), "missing (a string)"))?
+        .to_string();
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        return Err(Error::invalid(
+            format!("{at}.name"),
+            format!("{name:?}: use letters, digits, '-' and '_' only (it names files)"),
+        ));
+    }
+    let kind = obj
+        .get("kind")
+        .and_then(Value::as_str)
+        .ok_or_else(|| Error::invalid(format!("{at}.kind"), "missing (a string)"))?
+        .to_string();
+    let ovr = overrides(&obj.get("set").cloned(), &format!("{at}.set"))?;
+    let mut doc = base.clone();
+    let later = apply(&mut doc, &ovr, &format!("{at}.set"))?;
+    let mut model = Model::from_value(&doc).map_err(|e| Error::Scenario {
+        context: format!("{at}.set"),
+        source: e,
+    })?;
+    apply_model(&mut model, base_later, "set")?;
+    apply_model(&mut model, &later, &format!("{at}.set"))?;
+    // A study's own limits replace the batch's (same format); removed before the kind's fields are read.
+    let mut body = raw.clone();
+    let limits = match body.as_object_mut().and_then(|o| o.remove("limits")) {
+        Some(v) => {
+            let mut wrapped = serde_json::Map::new();
+            wrapped.insert("design".into(), v.clone());
+            let (c, _, _) = resolve_limits(Some(&v), &Value::Object(wrapped), &model)
+                .map_err(|e| Error::invalid(format!("{at}.{e}"), "in the study's limits"))?;
+            c
+        }
+        None => batch_limits.clone(),
+    };
+    let raw_full = raw;
+    let raw = &body;
+    let kind = match kind.as_str() {
+        "flight" => {
+            let f: FlightFile = typed(raw, &at)?;
+            let p = format!("{at}.output_interval");
+            let output_interval = match &f.output_interval {
+                Some(v) => quantity(v, Dimension::Time, &p)?,
+                None => DEFAULT_FLIGHT_OUTPUT_INTERVAL,
+            };
+            if !(output_interval.is_finite() && output_interval >= 1e-4) {
+                return Err(Error::invalid(p, "must be at least 0.1 ms"));
+            }
+            let _ = f.set;
+            Kind::Flight(FlightSpec { output_interval })
+        }
+        "sweep" => {
+            let f: SweepFile = typed(raw, &at)?;
+            let _ = &f.set;
+            Kind::Sweep(resolve_sweep(&f, &at, &model, &doc)?)
+        }
+        "monte-carlo" => {
+            let f: MonteCarloFile = typed(raw, &at)?;
+            let _ = &f.set;
+            Kind::MonteCarlo(resolve_mc(&f, &at, &model, &doc)?)
+        }
+        "min-altitude" | "latest-opening" | "optimize" | "sensitivity" => Kind::Design {
+            kind: kind.clone(),
+            options: raw.clone(),
+        },
+        other => {
+            return Err(Error::invalid(
+                format!("{at}.kind"),
+                format!(
+                    "unknown study kind {other:?} (expected flight, sweep, monte-carlo, min-altitude, \
+                     latest-opening, optimize or sensitivity)"
+                ),
+            ))
+        }
+    };
+    Ok(Study {
+        name,
+        raw: raw_full.clone(),
+        doc,
+        model,
+        limits,
+        kind,
+    })
+}
+
+/// Trajectory interval of a flight study when it gives none (s): fine enough to resolve a
+/// filling time of 0.1 s with ten points.
+pub const DEFAULT_FLIGHT_OUTPUT_INTERVAL: f64 = 0.01;
+
+fn resolve_sweep(f: &SweepFile, at: &str, model: &Model, doc: &Value) -> Result<SweepSpec> {
+    if f.paths.is_empty() {
+        return Err(Error::invalid(format!("{at}.paths"), "give at least one path"));
+    }
+    let mut axes = Vec::new();
+    let mut total: usize = 1;
+    for (j, a) in f.paths.iter().enumerate() {
+        let p = format!("{at}.paths[{j}]");
+        let param = param(model, doc, &a.path, &format!("{p}.path"))?;
+        let dim = param.dimension();
+        let values: Vec<f64> =
+            match (&a.values, &a.from, &a.to, a.steps) {
+                (Some(vals), None, None, None) => vals
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| quantity(v, dim, &format!("{p}.values[{k}]")))
+                    .collect::<Result<_>>()?,
+                (None, Some(from), Some(to), Some(steps)) => {
+                    let a0 = quantity(from, dim, &format!("{p}.from"))?;
+                    let a1 = quantity(to, dim, &format!("{p}.to"))?;
+                    if !(2..=MAX_SWEEP_POINTS).contains(&steps) {
+                        return Err(Error::invalid(
+                            format!("{p}.steps"),
+                            format!("the number of points must be 2..={MAX_SWEEP_POINTS}, found {steps}"),
+                        ));
+                    }
+                    (0..steps)
+                        .map(|k| a0 + (a1 - a0) * k as f64 / (steps - 1) as f64)
+                        .collect()
+                }
+                _ => return Err(Error::invalid(
+                    &p,
+                    "give either \"values\" (a list) or \"from\", \"to\" and \"steps\" (number of points)",
+                )),
+            };
+        if values.is_empty() {
+            return Err(Error::invalid(format!("{p}.values"), "is empty"));
+        }
+        total = total.saturating_mul(values.len());
+        if total > MAX_SWEEP_POINTS {
+            return Err(Error::invalid(
+                format!("{at}.paths"),
+                format!("the grid has more than {MAX_SWEEP_POINTS} points"),
+            ));
+        }
+        axes.push(SweepAxis {
+            path: a.path.clone(),
+            param,
+            values,
+        });
+    }
+    Ok(SweepSpec { axes })
+}
+
+fn prob(x: f64, p: &str) -> Result<f64> {
+    if x > 0.0 && x < 1.0 {
+        Ok(x)
+    } else {
+        Err(Error::invalid(
+            p,
+            format!("must be strictly between 0 and 1, found {x}"),
+        ))
+    }
+}
+
+fn resolve_mc(f: &MonteCarloFile, at: &str, model: &Model, doc: &Value) -> Result<MonteCarloSpec> {
+    if !(1..=MAX_SAMPLES).contains(&f.samples) {
+        return Err(Error::invalid(
+            format!("{at}.samples"),
+            format!("must be 1..={MAX_SAMPLES}, found {}", f.samples),
+        ));
+    }
+    let mut dispersions = Vec::new();
+    for (j, d) in f.dispersions.iter().enumerate() {
+        let p = format!("{at}.dispersions[{j}]");
+        let param = param(model, doc, &d.path, &format!("{p}.path"))?;
+        if dispersions.iter().any(|x: &Dispersion| x.param == param) {
+            return Err(Error::invalid(
+                format!("{p}.path"),
+                format!("{:?} is dispersed twice", d.path),
+            ));
+        }
+        let dim = param.dimension();
+        let (distribution, text) = match (d.distribution.as_str(), &d.sd, &d.half_width) {
+            ("normal", Some(sd), None) => (
+                Distribution::Normal {
+                    sd: width(sd, dim, &format!("{p}.sd"))?,
+                },
+                format!("normal, σ = {}", show(sd)),
+            ),
+            ("uniform", None, Some(hw)) => (
+                Distribution::Uniform {
+                    half_width: width(hw, dim, &format!("{p}.half_width"))?,
+                },
+                format!("uniform, ± {}", show(hw)),
+            ),
+            ("triangular", None, Some(hw)) => (
+                Distribution::Triangular {
+                    half_width: width(hw, dim, &format!("{p}.half_width"))?,
+                },
+                format!("triangular, ± {}", show(hw)),
+            ),
+            ("normal", _, _) => return Err(Error::invalid(&p, "a normal dispersion takes \"sd\" (only)")),
+            ("uniform" | "triangular", _, _) => {
+                return Err(Error::invalid(
+                    &p,
+                    "a uniform or triangular dispersion takes \"half_width\" (only)",
+                ))
+            }
+            (other, _, _) => {
+                return Err(Error::invalid(
+                    format!("{p}.distribution"),
+                    format!("{other:?}: expected normal, uniform or triangular"),
+                ))
+            }
+        };
+        dispersions.push(Dispersion {
+            path: d.path.clone(),
+            param,
+            nominal: model.get(param),
+            distribution,
+            text,
+        });
+    }
+    let min_height = match &f.min_height {
+        None => None,
+        Some(m) => {
+            let p = format!("{at}.min_height");
+            let from = quantity(&m.from, Dimension::Length, &format!("{p}.from"))?;
+            let to = quantity(&m.to, Dimension::Length, &format!("{p}.to"))?;
+            if !(from > 0.0 && to > from && to.is_finite()) {
+                return Err(Error::invalid(&p, "need 0 < from < to"));
+            }
+            let tolerance = match &m.tolerance {
+                Some(v) => quantity(v, Dimension::Length, &format!("{p}.tolerance"))?,
+                None => DEFAULT_MIN_HEIGHT_TOLERANCE,
+            };
+            if !(tolerance.is_finite() && tolerance > 0.0) {
+                return Err(Error::invalid(format!("{p}.tolerance"), "must be positive"));
+            }
+            Some(MinHeightSpec {
+                probability: prob(m.probability, &format!("{p}.probability"))?,
+                confidence: prob(
+                    m.confidence.unwrap_or(DEFAULT_CONFIDENCE),
+                    &format!("{p}.confidence"),
+                )?,
+                from,
+                to,
+                tolerance,
+            })
+        }
+    };
+    Ok(MonteCarloSpec {
+        samples: f.samples,
+        seed: f.seed,
+        dispersions,
+        min_height,
+        confidence: prob(
+            f.confidence.unwrap_or(DEFAULT_CONFIDENCE),
+            &format!("{at}.confidence"),
+        )?,
+    })
+}
+
+/// Confidence level when a study gives none.
+pub const DEFAULT_CONFIDENCE: f64 = 0.95;
+/// Bisection tolerance of the per-sample minimum firing height when none is given (m).
+pub const DEFAULT_MIN_HEIGHT_TOLERANCE: f64 = 0.5;
+
+fn show(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SIRAC: &str = include_str!("../../../configs/sirac.json");
+
+    fn batch(extra: &str) -> Result<Batch> {
+        let text = format!(r#"{{"scenario": "sirac.json", {extra}}}"#);
+        let f = BatchFile::parse(&text)?;
+        Batch::resolve(&f, SIRAC, "sirac.json")
+    }
+
+    #[test]
+    fn unknown_fields_name_their_path() {
+        let e = batch(r#""studies": [{"name": "a", "kind": "flight", "outptu": 1}]"#).unwrap_err();
+        assert!(
+            e.to_string().contains("studies[0]") && e.to_string().contains("outptu"),
+            "{e}"
+        );
+        let e = batch(
+            r#""studies": [{"name": "mc", "kind": "monte-carlo", "samples": 3, "seed": 1,
+               "dispersions": [{"path": "store.mass", "distribution": "normal", "sd": "1 %", "x": 2}]}]"#,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("studies[0].dispersions[0]"), "{e}");
+        let e = batch(r#""studies": [], "extra": 1"#).unwrap_err();
+        assert!(e.to_string().contains("extra"), "{e}");
+    }
+
+    #[test]
+    fn resolves_sweeps_dispersions_and_limits() {
+        let b = batch(
+            r#""limits": {"max_impact_velocity": "7 m/s", "max_opening_load": {"drag": "45 kN"}},
+               "studies": [
+                 {"name": "alt", "kind": "sweep", "paths": [{"path": "release.altitude", "from": "200 m", "to": "1500 m", "steps": 14}]},
+                 {"name": "mc", "kind": "monte-carlo", "samples": 10, "seed": 7,
+                  "dispersions": [{"path": "store.mass", "distribution": "normal", "sd": "1 %"},
+                                  {"path": "sequence.timer1.trigger.time", "distribution": "uniform", "half_width": "20 ms"}]}]"#,
+        )
+        .unwrap();
+        assert_eq!(b.limits.max_opening_load[0].limit, 45_000.0);
+        assert_eq!(b.limits.max_impact_velocity, Some(7.0));
+        let Kind::Sweep(s) = &b.studies[0].kind else {
+            panic!()
+        };
+        assert_eq!(s.axes[0].values.len(), 14);
+        assert!((s.axes[0].values[13] - 1500.0).abs() < 1e-9);
+        let Kind::MonteCarlo(m) = &b.studies[1].kind else {
+            panic!()
+        };
+        assert_eq!(
+            m.dispersions[0].distribution,
+            Distribution::Normal {
+                sd: Width::Relative(0.01)
+            }
+        );
+        assert_eq!(
+            m.dispersions[1].distribution,
+            Distribution::Uniform {
+                half_width: Width::Absolute(0.02)
+            }
+        );
+    }
+
+    #[test]
+    fn rejects_bad_paths_and_duplicate_names() {
+        assert!(batch(r#""studies": [{"name": "a", "kind": "sweep", "paths": [{"path": "store.colour", "values": [1]}]}]"#).is_err());
+        assert!(
+            batch(r#""studies": [{"name": "a", "kind": "flight"}, {"name": "a", "kind": "flight"}]"#)
+                .is_err()
+        );
+        assert!(batch(r#""studies": [{"name": "a/b", "kind": "flight"}]"#).is_err());
+        assert!(batch(r#""studies": [{"name": "a", "kind": "dance"}]"#).is_err());
+    }
+}

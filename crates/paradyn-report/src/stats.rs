@@ -1,0 +1,299 @@
+//! Small statistics for the Monte Carlo: percentiles, binomial confidence intervals, an
+//! order-statistic bound on a quantile, covariance ellipses. No dependency; each function has
+//! its formula in its doc comment and a test against a known value.
+
+/// Percentile `p` (0..=100) of sorted data by linear interpolation between order statistics
+/// (Hyndman–Fan type 7, the default of R and NumPy). `None` for empty data.
+pub fn percentile_sorted(sorted: &[f64], p: f64) -> Option<f64> {
+    let n = sorted.len();
+    if n == 0 || !p.is_finite() {
+        return None;
+    }
+    let h = (n - 1) as f64 * (p / 100.0).clamp(0.0, 1.0);
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(n - 1);
+    Some(sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo]))
+}
+
+/// Sort finite values ascending (non-finite ones are dropped).
+pub fn sorted(values: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// Mean and sample standard deviation (n − 1). `None` for fewer than one value.
+pub fn mean_sd(v: &[f64]) -> Option<(f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 {
+        v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    Some((m, var.sqrt()))
+}
+
+/// Inverse of the standard normal CDF (Acklam's rational approximation with one Halley step,
+/// relative error below 1e-12 in double precision). `p` in (0, 1).
+pub fn normal_quantile(p: f64) -> f64 {
+    if p <= 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if p >= 1.0 {
+        return f64::INFINITY;
+    }
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] = [
+        7.784_695_709_041_462e-3,
+        3.224_671_290_700_398e-1,
+        2.445_134_137_142_996,
+        3.754_408_661_907_416,
+    ];
+    let plow = 0.02425;
+    let x = if p < plow {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - plow {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        let q = (-2.0 * (1.0 - p).ln()).sqrt();
+        -(((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    // One Halley refinement with the complementary error function.
+    let e = 0.5 * erfc(-x / std::f64::consts::SQRT_2) - p;
+    let u = e * (2.0 * std::f64::consts::PI).sqrt() * (x * x / 2.0).exp();
+    x - u / (1.0 + x * u / 2.0)
+}
+
+/// Complementary error function (Numerical Recipes' `erfcc`, Chebyshev fit, |error| < 1.2e-7),
+/// used only for the Halley step of [`normal_quantile`].
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let r = t
+        * (-z * z - 1.265_512_23
+            + t * (1.000_023_68
+                + t * (0.374_091_96
+                    + t * (0.096_784_18
+                        + t * (-0.186_288_06
+                            + t * (0.278_868_07
+                                + t * (-1.135_203_98
+                                    + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77)))))))))
+            .exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
+}
+
+/// Wilson score interval for `k` successes in `n` trials at two-sided `confidence`:
+/// `(p̂ + z²/2n ± z·sqrt(p̂(1−p̂)/n + z²/4n²)) / (1 + z²/n)`. `(0, 1)` when `n = 0`.
+pub fn wilson(k: usize, n: usize, confidence: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = normal_quantile(0.5 + confidence / 2.0);
+    let nf = n as f64;
+    let p = k as f64 / nf;
+    let z2 = z * z;
+    let centre = p + z2 / (2.0 * nf);
+    let half = z * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
+    let d = 1.0 + z2 / nf;
+    (((centre - half) / d).max(0.0), ((centre + half) / d).min(1.0))
+}
+
+/// `P(X ≤ k)` for `X ~ Binomial(n, p)`, summed in log space (bounded loop over `0..=k`).
+pub fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
+    if k >= n {
+        return 1.0;
+    }
+    if p <= 0.0 {
+        return 1.0;
+    }
+    if p >= 1.0 {
+        return 0.0;
+    }
+    let (lp, lq) = (p.ln(), (1.0 - p).ln());
+    // log C(n, i) built incrementally.
+    let mut log_c = 0.0_f64;
+    let mut terms = Vec::with_capacity(k + 1);
+    for i in 0..=k {
+        if i > 0 {
+            log_c += ((n - i + 1) as f64).ln() - (i as f64).ln();
+        }
+        terms.push(log_c + i as f64 * lp + (n - i) as f64 * lq);
+    }
+    let m = terms.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    (terms.iter().map(|t| (t - m).exp()).sum::<f64>().ln() + m)
+        .exp()
+        .min(1.0)
+}
+
+/// Distribution-free upper confidence bound for the `q`-quantile of a continuous distribution
+/// from `n` samples: the smallest 1-based rank `r` with `P(Binomial(n, q) ≤ r − 1) ≥ confidence`;
+/// then `P(X_(r) ≥ x_q) ≥ confidence`. `None` when even the largest sample is not enough
+/// (`q^n > 1 − confidence`, too few samples).
+pub fn quantile_upper_rank(n: usize, q: f64, confidence: f64) -> Option<usize> {
+    if n == 0 {
+        return None;
+    }
+    // The CDF is increasing in r; start near the normal approximation and walk (bounded by n).
+    let guess = (n as f64 * q).floor() as usize;
+    let mut r = guess.clamp(1, n);
+    while r > 1 && binomial_cdf(r - 2, n, q) >= confidence {
+        r -= 1;
+    }
+    while r <= n {
+        if binomial_cdf(r - 1, n, q) >= confidence {
+            return Some(r);
+        }
+        r += 1;
+    }
+    None
+}
+
+/// Sample covariance of paired values: `(mean_x, mean_y, s_xx, s_xy, s_yy)`.
+pub fn covariance(xs: &[f64], ys: &[f64]) -> Option<(f64, f64, f64, f64, f64)> {
+    let n = xs.len().min(ys.len());
+    if n < 2 {
+        return None;
+    }
+    let nf = n as f64;
+    let mx = xs[..n].iter().sum::<f64>() / nf;
+    let my = ys[..n].iter().sum::<f64>() / nf;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (dx, dy) = (xs[i] - mx, ys[i] - my);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    Some((mx, my, sxx / (nf - 1.0), sxy / (nf - 1.0), syy / (nf - 1.0)))
+}
+
+/// The `k`σ ellipse of a covariance `(s_xx, s_xy, s_yy)` about `(mx, my)`: the points with
+/// Mahalanobis distance `k`, as a closed polyline of `n` points (for a bivariate normal it holds
+/// `1 − exp(−k²/2)` of the mass: 39.3 %, 86.5 %, 98.9 % for k = 1, 2, 3).
+pub fn ellipse(c: (f64, f64, f64, f64, f64), k: f64, n: usize) -> Vec<(f64, f64)> {
+    let (mx, my, sxx, sxy, syy) = c;
+    // Eigen-decomposition of the symmetric 2×2 matrix.
+    let tr = sxx + syy;
+    let det = sxx * syy - sxy * sxy;
+    let disc = (tr * tr / 4.0 - det).max(0.0).sqrt();
+    let l1 = (tr / 2.0 + disc).max(0.0);
+    let l2 = (tr / 2.0 - disc).max(0.0);
+    let angle = if sxy.abs() > 0.0 {
+        (l1 - sxx).atan2(sxy)
+    } else if sxx >= syy {
+        0.0
+    } else {
+        std::f64::consts::FRAC_PI_2
+    };
+    let (ca, sa) = (angle.cos(), angle.sin());
+    (0..=n)
+        .map(|i| {
+            let t = 2.0 * std::f64::consts::PI * i as f64 / n.max(1) as f64;
+            let (u, v) = (k * l1.sqrt() * t.cos(), k * l2.sqrt() * t.sin());
+            (mx + u * ca - v * sa, my + u * sa + v * ca)
+        })
+        .collect()
+}
+
+/// Squared Mahalanobis distance of `(x, y)` for a covariance from [`covariance`]; infinite
+/// when the covariance is singular.
+pub fn mahalanobis2(c: (f64, f64, f64, f64, f64), x: f64, y: f64) -> f64 {
+    let (mx, my, sxx, sxy, syy) = c;
+    let det = sxx * syy - sxy * sxy;
+    if det <= 0.0 {
+        return f64::INFINITY;
+    }
+    let (dx, dy) = (x - mx, y - my);
+    (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / det
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_interpolate() {
+        let v = sorted([4.0, 1.0, 3.0, 2.0, f64::NAN]);
+        assert_eq!(v, vec![1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(percentile_sorted(&v, 50.0), Some(2.5));
+        assert_eq!(percentile_sorted(&v, 0.0), Some(1.0));
+        assert_eq!(percentile_sorted(&v, 100.0), Some(4.0));
+        assert_eq!(percentile_sorted(&[], 50.0), None);
+    }
+
+    #[test]
+    fn normal_quantiles() {
+        assert!((normal_quantile(0.975) - 1.959_963_984_540_054).abs() < 1e-6);
+        assert!((normal_quantile(0.5)).abs() < 1e-9);
+        assert!((normal_quantile(0.01) + 2.326_347_874_040_841).abs() < 1e-6);
+    }
+
+    #[test]
+    fn wilson_matches_a_textbook_case() {
+        // 0 of 100 at 95 %: upper bound 3.70 %; 10 of 100: (5.52 %, 17.44 %).
+        let (lo, hi) = wilson(0, 100, 0.95);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 0.0370).abs() < 2e-4, "{hi}");
+        let (lo, hi) = wilson(10, 100, 0.95);
+        assert!(
+            (lo - 0.0552).abs() < 2e-4 && (hi - 0.1744).abs() < 2e-4,
+            "{lo} {hi}"
+        );
+    }
+
+    #[test]
+    fn binomial_and_quantile_rank() {
+        assert!((binomial_cdf(0, 10, 0.5) - 1.0 / 1024.0).abs() < 1e-12);
+        assert!((binomial_cdf(5, 10, 0.5) - 638.0 / 1024.0).abs() < 1e-12);
+        // n = 59, q = 0.95, 95 %: the sample maximum is the classic bound (0.95^59 < 0.05).
+        assert_eq!(quantile_upper_rank(59, 0.95, 0.95), Some(59));
+        assert_eq!(quantile_upper_rank(58, 0.95, 0.95), None);
+        // Large n: close to n q + z sqrt(n q (1 − q)).
+        let r = quantile_upper_rank(10_000, 0.99, 0.95).unwrap();
+        assert!((9914..=9919).contains(&r), "{r}");
+    }
+
+    #[test]
+    fn ellipse_has_mahalanobis_k() {
+        let c = (1.0, 2.0, 4.0, 1.0, 1.0);
+        for (x, y) in ellipse(c, 2.0, 16) {
+            assert!((mahalanobis2(c, x, y) - 4.0).abs() < 1e-9);
+        }
+    }
+}

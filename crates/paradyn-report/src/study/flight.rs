@@ -1,0 +1,386 @@
+//! The `flight` study: the base flight with its trajectory — the paper's Figures 2 and 3
+//! (trajectory, speed and trajectory angle against time, stage changes marked), and the drag
+//! area, added mass and opening load through each opening.
+use paradyn_sim::summary::{Row, Summary};
+use paradyn_sim::{fly, FlyOptions};
+use serde_json::json;
+
+use super::{thin, Hooks, Output};
+use crate::error::{Error, Result};
+use crate::figure::{Figure, Rule, Series, Style};
+use crate::spec::{Batch, FlightSpec, Study};
+use crate::table::{Cell, Table};
+
+/// Most points drawn per curve of a whole-flight figure (event rows are always kept).
+const MAX_CURVE_POINTS: usize = 1500;
+
+pub fn run(_batch: &Batch, st: &Study, spec: &FlightSpec, hooks: &Hooks<'_>) -> Result<Output> {
+    let mut model = st.model.clone();
+    model.solver.output_interval = spec.output_interval;
+    let flight = fly(&model, FlyOptions { trajectory: true }).map_err(|e| Error::failed(&st.name, e))?;
+    (hooks.progress)(1);
+    let s = &flight.summary;
+    let Some(traj) = &flight.trajectory else {
+        return Err(Error::failed(&st.name, "the simulator returned no trajectory"));
+    };
+    let n = &st.name;
+    let eval = paradyn_design::evaluate(&model, s, &st.limits);
+    let mut out = Output {
+        summary: json!({
+            "flight": s,
+            "limits": eval,
+            "output_interval_s": spec.output_interval,
+        }),
+        ..Default::default()
+    };
+    out.tables
+        .push(trajectory_table(n, &traj.parachute_names, &traj.rows));
+    out.tables.push(events_table(n, s));
+    out.tables.push(openings_table(n, s));
+    out.tables.push(stages_table(n, s));
+    out.tables.push(limits_table(n, &eval));
+    out.findings.push(format!(
+        "Impact after {:.2} s at {:.2} m/s ({:.2} m/s vertical), {:.1} m downrange of the release point.",
+        s.impact.time, s.impact.velocity, s.impact.descent_rate, s.impact.range
+    ));
+    for p in &s.parachutes {
+        if let (Some(l), Some(t)) = (p.peak_load, p.peak_load_time) {
+            out.findings.push(format!(
+                "{}: filling from t = {:.3} s at V0 = {:.2} m/s, t_f = {:.4} s; peak opening load {:.0} N ({:.2} g) at t = {:.3} s.",
+                p.name,
+                p.fill_start_time.unwrap_or(f64::NAN),
+                p.fill_start_velocity.unwrap_or(f64::NAN),
+                p.fill_time.unwrap_or(f64::NAN),
+                l,
+                p.peak_load_g.unwrap_or(f64::NAN),
+                t
+            ));
+        }
+    }
+    out.findings.push(if eval.feasible {
+        "The flight meets every limit.".to_string()
+    } else {
+        format!("The flight breaks: {}.", eval.violated().join(", "))
+    });
+    out.figures = figures(n, s, &traj.parachute_names, &traj.rows);
+    Ok(out)
+}
+
+fn trajectory_table(n: &str, names: &[String], rows: &[Row]) -> Table {
+    let mut cols: Vec<String> = [
+        "time_s",
+        "x_m",
+        "h_m",
+        "vx_m_s",
+        "vh_m_s",
+        "speed_m_s",
+        "air_speed_m_s",
+        "angle_deg",
+        "density_kg_m3",
+        "mass_kg",
+        "drag_area_m2",
+        "added_mass_kg",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for c in names {
+        cols.push(format!("load_{c}_N"));
+    }
+    cols.extend(["load_factor_g", "stage", "event"].map(String::from));
+    let mut t = Table {
+        name: format!("{n}-trajectory"),
+        title: "Trajectory (fixed interval plus a row at each event)".into(),
+        columns: cols,
+        rows: Vec::with_capacity(rows.len()),
+        note: None,
+    };
+    for r in rows {
+        let mut v: Vec<Cell> = [
+            r.time,
+            r.x,
+            r.h,
+            r.vx,
+            r.vh,
+            r.speed,
+            r.air_speed,
+            r.angle_deg,
+            r.density,
+            r.mass,
+            r.drag_area,
+            r.added_mass,
+        ]
+        .into_iter()
+        .map(Cell::from)
+        .collect();
+        v.extend(r.loads.iter().map(|x| Cell::from(*x)));
+        v.push(Cell::from(r.load_factor));
+        v.push(Cell::from(r.stage + 1));
+        v.push(r.event.clone().map_or(Cell::Empty, Cell::Text));
+        t.rows.push(v);
+    }
+    t
+}
+
+fn events_table(n: &str, s: &Summary) -> Table {
+    let mut t = Table::new(
+        format!("{n}-events"),
+        "Events",
+        &[
+            "event",
+            "fired",
+            "time_s",
+            "height_m",
+            "speed_m_s",
+            "not_fired_because",
+        ],
+    );
+    for e in &s.events {
+        t.rows.push(vec![
+            e.name.as_str().into(),
+            (if e.fired { "yes" } else { "no" }).into(),
+            e.time.into(),
+            e.altitude.into(),
+            e.velocity.into(),
+            e.not_fired_because.clone().map_or(Cell::Empty, Cell::Text),
+        ]);
+    }
+    t
+}
+
+fn openings_table(n: &str, s: &Summary) -> Table {
+    let mut t = Table::new(
+        format!("{n}-openings"),
+        "Openings (t_f = C·√S/V0, eq. 14; peak load F_i of eq. 5)",
+        &[
+            "parachute",
+            "deploy_s",
+            "fill_start_s",
+            "fill_start_height_m",
+            "V0_m_s",
+            "t_f_s",
+            "full_open_s",
+            "peak_load_N",
+            "peak_load_time_s",
+            "peak_load_g",
+            "release_s",
+        ],
+    );
+    for p in &s.parachutes {
+        t.rows.push(vec![
+            p.name.as_str().into(),
+            p.deploy_time.into(),
+            p.fill_start_time.into(),
+            p.fill_start_altitude.into(),
+            p.fill_start_velocity.into(),
+            p.fill_time.into(),
+            p.full_open_time.into(),
+            p.peak_load.into(),
+            p.peak_load_time.into(),
+            p.peak_load_g.into(),
+            p.release_time.into(),
+        ]);
+    }
+    t
+}
+
+fn stages_table(n: &str, s: &Summary) -> Table {
+    let mut t = Table::new(
+        format!("{n}-stages"),
+        "Stages (terminal velocity with the deployed canopies fully open)",
+        &[
+            "stage",
+            "start_s",
+            "end_s",
+            "start_height_m",
+            "configuration",
+            "mass_kg",
+            "drag_area_m2",
+            "V_t_ground_m_s",
+            "V_t_start_m_s",
+        ],
+    );
+    for st in &s.stages {
+        t.rows.push(vec![
+            (st.index + 1).into(),
+            st.start_time.into(),
+            st.end_time.into(),
+            st.start_altitude.into(),
+            st.configuration.as_str().into(),
+            st.mass.into(),
+            st.drag_area.into(),
+            st.terminal_velocity.into(),
+            st.terminal_velocity_at_start.into(),
+        ]);
+    }
+    t
+}
+
+/// The limits and their values on one flight.
+pub fn limits_table(n: &str, e: &paradyn_design::Evaluation) -> Table {
+    let mut t = Table::new(
+        format!("{n}-limits"),
+        "Limits on this flight",
+        &["constraint", "value", "limit", "unit", "slack", "met"],
+    );
+    for v in &e.values {
+        t.rows.push(vec![
+            v.name.as_str().into(),
+            v.value.into(),
+            v.limit.into(),
+            v.unit.into(),
+            v.slack.into(),
+            (if v.satisfied { "yes" } else { "NO" }).into(),
+        ]);
+    }
+    t
+}
+
+fn curve(rows: &[Row], f: impl Fn(&Row) -> (f64, f64)) -> Vec<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = rows.iter().map(&f).collect();
+    thin(&pts, MAX_CURVE_POINTS)
+}
+
+fn figures(n: &str, s: &Summary, names: &[String], rows: &[Row]) -> Vec<Figure> {
+    let ev_rows: Vec<&Row> = rows.iter().filter(|r| r.event.is_some()).collect();
+    let markers = |f: &dyn Fn(&Row) -> (f64, f64)| Series {
+        label: "events (stage changes)".into(),
+        style: Style::Markers,
+        color: 1,
+        points: ev_rows.iter().map(|r| f(r)).collect(),
+        point_labels: ev_rows
+            .iter()
+            .map(|r| format!("{} {:.1} s", r.event.clone().unwrap_or_default(), r.time))
+            .collect(),
+    };
+    let rules: Vec<Rule> = s
+        .events
+        .iter()
+        .filter_map(|e| {
+            e.time.map(|t| Rule {
+                at: t,
+                label: e.name.clone(),
+            })
+        })
+        .collect();
+    let mut figs = Vec::new();
+    let mut f = Figure::new(
+        format!("{n}-trajectory"),
+        "Trajectory of the store (paper Fig. 2)",
+        "downrange distance x (m)",
+        "height above ground h (m)",
+    )
+    .line("trajectory", 0, curve(rows, |r| (r.x, r.h)))
+    .push(markers(&|r| (r.x, r.h)));
+    f.y_from_zero = true;
+    f.caption = "Height against downrange distance; circles mark the events that change the stage.".into();
+    figs.push(f);
+
+    let mut f = Figure::new(
+        format!("{n}-speed"),
+        "Speed against time (paper Fig. 2)",
+        "time after release t (s)",
+        "speed |v| (m/s)",
+    )
+    .line("ground speed |v|", 0, curve(rows, |r| (r.time, r.speed)))
+    .push(markers(&|r| (r.time, r.speed)));
+    f.x_rules = rules.clone();
+    f.y_from_zero = true;
+    for st in &s.stages {
+        if st.terminal_velocity.is_finite() && st.terminal_velocity < 100.0 {
+            f.y_rules.push(Rule {
+                at: st.terminal_velocity,
+                label: format!(
+                    "V_t stage {} at ground {:.2} m/s",
+                    st.index + 1,
+                    st.terminal_velocity
+                ),
+            });
+        }
+    }
+    f.caption =
+        "Dashed verticals: events; dashed horizontals: terminal velocity of each stage at ground level."
+            .into();
+    figs.push(f);
+
+    let mut f = Figure::new(
+        format!("{n}-angle"),
+        "Trajectory angle against time (paper Fig. 3)",
+        "time after release t (s)",
+        "trajectory angle θ (deg)",
+    )
+    .line("θ = atan2(vh, vx)", 0, curve(rows, |r| (r.time, r.angle_deg)))
+    .push(markers(&|r| (r.time, r.angle_deg)));
+    f.x_rules = rules;
+    figs.push(f);
+
+    for (i, p) in s.parachutes.iter().enumerate() {
+        let Some(ts) = p.fill_start_time else { continue };
+        let tf = p.fill_time.unwrap_or(0.2);
+        let end = p.full_open_time.unwrap_or(ts + tf) + tf.max(0.2);
+        let t0 = p.deploy_time.unwrap_or(ts).min(ts) - 0.1 * tf.max(0.2);
+        let win: Vec<&Row> = rows.iter().filter(|r| r.time >= t0 && r.time <= end).collect();
+        if win.len() < 2 {
+            continue;
+        }
+        let mut rule = vec![Rule {
+            at: ts,
+            label: "filling starts".into(),
+        }];
+        if let Some(fo) = p.full_open_time {
+            rule.push(Rule {
+                at: fo,
+                label: "fully open".into(),
+            });
+        }
+        let name = &p.name;
+        let mut f = Figure::new(
+            format!("{n}-opening-{name}-drag-area"),
+            format!("Opening of {name}: drag area"),
+            "time after release t (s)",
+            "drag area of store and canopies CdS (m²)",
+        )
+        .line("CdS", 0, win.iter().map(|r| (r.time, r.drag_area)).collect());
+        f.x_rules = rule.clone();
+        f.y_from_zero = true;
+        figs.push(f);
+        let mut f = Figure::new(
+            format!("{n}-opening-{name}-added-mass"),
+            format!("Opening of {name}: added mass"),
+            "time after release t (s)",
+            "added mass m_a (kg)",
+        )
+        .line(
+            "m_a (eq. 8)",
+            2,
+            win.iter().map(|r| (r.time, r.added_mass)).collect(),
+        );
+        f.x_rules = rule.clone();
+        f.y_from_zero = true;
+        figs.push(f);
+        let col = names.iter().position(|c| c == name).unwrap_or(i);
+        let mut f = Figure::new(
+            format!("{n}-opening-{name}-load"),
+            format!("Opening of {name}: opening load"),
+            "time after release t (s)",
+            "opening load F (kN)",
+        )
+        .line(
+            &format!("F_{name} (eq. 5)"),
+            1,
+            win.iter()
+                .map(|r| (r.time, r.loads.get(col).copied().unwrap_or(f64::NAN) / 1000.0))
+                .collect(),
+        );
+        f.x_rules = rule;
+        f.y_from_zero = true;
+        if let Some(l) = p.peak_load {
+            f.caption = format!(
+                "Peak {:.0} N; the curve is sampled at the trajectory interval.",
+                l
+            );
+        }
+        figs.push(f);
+    }
+    figs
+}

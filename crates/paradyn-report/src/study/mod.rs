@@ -1,0 +1,231 @@
+//! Running the studies of a batch: each study is a pure function of its validated spec that
+//! returns a [`StudyResult`] (tables, figure descriptions, headline numbers). Studies run in
+//! parallel on rayon's current pool; a study that fails is recorded with its error and the
+//! batch goes on. A result is `Serialize + Deserialize` so the binary can store it as it
+//! finishes and `--resume` can reuse it.
+pub mod design;
+pub mod flight;
+pub mod monte_carlo;
+pub mod sweep;
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::figure::Figure;
+use crate::spec::{Batch, Kind, Study};
+use crate::table::Table;
+
+/// Version of the stored study format; a stored study of another version is rerun.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Outcome of a study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    Ok,
+    Failed,
+}
+
+/// What a study produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyResult {
+    pub format_version: u32,
+    pub name: String,
+    pub kind: String,
+    /// Digest of everything the study depends on (tool version, scenario, limits, study spec).
+    pub digest: String,
+    pub status: Status,
+    pub error: Option<String>,
+    /// Wall-clock time of the study (s); not part of `summary.json`.
+    pub elapsed_s: f64,
+    /// Headline numbers for `summary.json`.
+    pub summary: Value,
+    /// Sentences for the report.
+    pub findings: Vec<String>,
+    pub tables: Vec<Table>,
+    pub figures: Vec<Figure>,
+    /// How many items (samples, grid points) failed; the first few messages.
+    pub failed_items: usize,
+    pub failure_examples: Vec<String>,
+}
+
+/// How many failure messages a study keeps.
+pub const MAX_FAILURE_EXAMPLES: usize = 10;
+
+/// What a study function returns before the bookkeeping.
+#[derive(Debug, Default)]
+pub struct Output {
+    pub summary: Value,
+    pub findings: Vec<String>,
+    pub tables: Vec<Table>,
+    pub figures: Vec<Figure>,
+    pub failed_items: usize,
+    pub failure_examples: Vec<String>,
+}
+
+/// Progress and completion callbacks, called from worker threads.
+pub struct Hooks<'a> {
+    /// `n` units of work finished (flights, roughly).
+    pub progress: &'a (dyn Fn(u64) + Sync),
+    /// A study finished (not called for reused ones).
+    pub done: &'a (dyn Fn(&StudyResult) + Sync),
+}
+
+/// 64-bit FNV-1a, as hex: a stable digest for `--resume` (not a security hash).
+pub fn fnv1a(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.as_bytes() {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The digest of a study: changes whenever its inputs do.
+pub fn digest(batch: &Batch, study: &Study, tool_version: &str) -> String {
+    let _ = batch;
+    let limits = serde_json::to_string(&study.limits).unwrap_or_default();
+    let doc = serde_json::to_string(&study.doc).unwrap_or_default();
+    let raw = serde_json::to_string(&study.raw).unwrap_or_default();
+    fnv1a(&format!(
+        "{FORMAT_VERSION}\u{1}{tool_version}\u{1}{limits}\u{1}{doc}\u{1}{raw}"
+    ))
+}
+
+/// Work units of a study, for the progress bar.
+pub fn work(study: &Study) -> u64 {
+    match &study.kind {
+        Kind::Flight(_) => 1,
+        Kind::Sweep(s) => s.axes.iter().map(|a| a.values.len() as u64).product(),
+        Kind::MonteCarlo(m) => m.samples as u64 * if m.min_height.is_some() { 2 } else { 1 },
+        Kind::Design { .. } => 1,
+    }
+}
+
+/// Run every study of `batch` (in parallel), reusing the `previous` results whose digest
+/// matches and that succeeded. Results come back in the batch's order.
+pub fn run_batch(
+    batch: &Batch,
+    previous: &[StudyResult],
+    tool_version: &str,
+    hooks: &Hooks<'_>,
+) -> Vec<StudyResult> {
+    batch
+        .studies
+        .par_iter()
+        .map(|st| {
+            let d = digest(batch, st, tool_version);
+            if let Some(p) = previous
+                .iter()
+                .find(|p| p.name == st.name && p.digest == d && p.status == Status::Ok)
+            {
+                (hooks.progress)(work(st));
+                return p.clone();
+            }
+            let r = run_study(batch, st, d, hooks);
+            (hooks.done)(&r);
+            r
+        })
+        .collect()
+}
+
+fn run_study(batch: &Batch, st: &Study, digest: String, hooks: &Hooks<'_>) -> StudyResult {
+    let t0 = Instant::now();
+    let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &st.kind {
+        Kind::Flight(f) => flight::run(batch, st, f, hooks),
+        Kind::Sweep(s) => sweep::run(batch, st, s, hooks),
+        Kind::MonteCarlo(m) => monte_carlo::run(batch, st, m, hooks),
+        Kind::Design { kind, options } => design::run(batch, st, kind, options, hooks),
+    }));
+    let out = match out {
+        Ok(r) => r,
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown".into());
+            Err(crate::Error::failed(
+                &st.name,
+                format!("internal error (a bug: please report): {msg}"),
+            ))
+        }
+    };
+    let elapsed_s = t0.elapsed().as_secs_f64();
+    match out {
+        Ok(o) => StudyResult {
+            format_version: FORMAT_VERSION,
+            name: st.name.clone(),
+            kind: st.kind.name().to_string(),
+            digest,
+            status: Status::Ok,
+            error: None,
+            elapsed_s,
+            summary: o.summary,
+            findings: o.findings,
+            tables: o.tables,
+            figures: o.figures,
+            failed_items: o.failed_items,
+            failure_examples: o.failure_examples,
+        },
+        Err(e) => StudyResult {
+            format_version: FORMAT_VERSION,
+            name: st.name.clone(),
+            kind: st.kind.name().to_string(),
+            digest,
+            status: Status::Failed,
+            error: Some(e.to_string()),
+            elapsed_s,
+            summary: Value::Null,
+            findings: Vec::new(),
+            tables: Vec::new(),
+            figures: Vec::new(),
+            failed_items: 0,
+            failure_examples: Vec::new(),
+        },
+    }
+}
+
+/// Read a stored study back (for `--resume`).
+pub fn parse_stored(name: &str, text: &str) -> crate::Result<StudyResult> {
+    let r: StudyResult = serde_json::from_str(text).map_err(|e| crate::Error::Stored {
+        name: name.to_string(),
+        message: e.to_string(),
+    })?;
+    if r.format_version != FORMAT_VERSION {
+        return Err(crate::Error::Stored {
+            name: name.to_string(),
+            message: format!(
+                "format version {} (this tool writes {FORMAT_VERSION})",
+                r.format_version
+            ),
+        });
+    }
+    Ok(r)
+}
+
+/// A short name for a constraint to use in column names: `impact_velocity`, `opening_load_drag`.
+pub fn slug(s: &str) -> String {
+    let mut o = String::new();
+    for c in s.chars() {
+        if c.is_ascii_alphanumeric() {
+            o.push(c.to_ascii_lowercase());
+        } else if !o.ends_with('_') && !o.is_empty() {
+            o.push('_');
+        }
+    }
+    o.trim_end_matches('_').to_string()
+}
+
+/// Keep a few evenly spread points of a long series (first and last kept), for figures.
+pub fn thin<T: Clone>(v: &[T], max: usize) -> Vec<T> {
+    if v.len() <= max || max < 2 {
+        return v.to_vec();
+    }
+    (0..max)
+        .map(|i| v[i * (v.len() - 1) / (max - 1)].clone())
+        .collect()
+}

@@ -1,0 +1,873 @@
+//! The `monte-carlo` study: N flights of the model with dispersed parameters.
+//!
+//! Sample `i` draws from its own generator, Xoshiro256++ seeded with
+//! `SplitMix64(SplitMix64(seed) + i)`, so a sample's values depend only on the seed and its
+//! index — never on the number of threads or the order samples run in. Each dispersion draws
+//! one standard variate in the order the dispersions are listed (normal: Box–Muller-free
+//! Ziggurat of rand_distr's `StandardNormal`; uniform: `u ∈ [0, 1)`; triangular: the inverse
+//! CDF of the symmetric triangle applied to `u`), scaled by the width and added to the nominal.
+//! A sample whose values the model rejects, or whose flight fails, is recorded with its error.
+//!
+//! Minimum firing height with a probability `q`: for every sample, a bisection of the release
+//! height on that sample's model (feasibility by the designer's `evaluate`, the same limits as
+//! its `min_altitude`) gives the sample's own lowest release height `H_i` meeting the limits
+//! (`+∞` when none in the range or when the sample failed). This is cheaper than the
+//! designer's full scan (about 10 flights instead of about 60) and agrees with it where the
+//! feasible heights above `H_i` form one interval — the case for this model, where a higher
+//! release only lengthens the descent under the open drag chute. The estimate is the empirical `q`-quantile of `H_i`; its
+//! one-sided upper confidence bound is the order statistic `H_(r)` with the smallest rank `r`
+//! such that `P(Binomial(N, q) ≤ r − 1) ≥ confidence` (distribution-free). If feasibility in
+//! height is monotone for every sample (feasible at all heights above `H_i`), a release at
+//! `H_(r)` meets the limits with probability at least `q`, with that confidence. The study
+//! checks that claim directly: it flies every sample again at `H_(r)` and reports the
+//! fraction breaking a limit with its Wilson interval.
+use paradyn_design::{evaluate, Constraints};
+use paradyn_sim::model::Param;
+use paradyn_sim::{fly_summary, Model, Summary};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{Rng, RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use rayon::prelude::*;
+use serde_json::json;
+
+use super::{Hooks, Output, MAX_FAILURE_EXAMPLES};
+use crate::error::Result;
+use crate::figure::{Figure, Rule, Series, Style};
+use crate::spec::{Batch, Distribution, MinHeightSpec, MonteCarloSpec, Study};
+use crate::stats;
+use crate::table::{Cell, Table};
+
+/// Most points of a scatter drawn (the statistics use every sample).
+const MAX_SCATTER: usize = 3000;
+/// Points of an empirical CDF curve.
+const CDF_POINTS: usize = 400;
+
+/// SplitMix64 (Steele, Lea & Flood 2014): the seed mixer.
+pub fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The generator of sample `i`.
+pub fn sample_rng(seed: u64, i: u64) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(splitmix64(splitmix64(seed).wrapping_add(i)))
+}
+
+/// One standard variate of `d`, times its width.
+fn draw<R: Rng + ?Sized>(rng: &mut R, d: Distribution, nominal: f64) -> f64 {
+    match d {
+        Distribution::Normal { sd } => {
+            let z: f64 = rng.sample(StandardNormal);
+            nominal + sd.resolve(nominal) * z
+        }
+        Distribution::Uniform { half_width } => {
+            let u: f64 = rng.random();
+            nominal + half_width.resolve(nominal) * (2.0 * u - 1.0)
+        }
+        Distribution::Triangular { half_width } => {
+            let u: f64 = rng.random();
+            let t = if u < 0.5 {
+                -1.0 + (2.0 * u).sqrt()
+            } else {
+                1.0 - (2.0 * (1.0 - u)).sqrt()
+            };
+            nominal + half_width.resolve(nominal) * t
+        }
+    }
+}
+
+/// The model of sample `i` and the drawn values.
+pub fn sample_model(
+    base: &Model,
+    spec: &MonteCarloSpec,
+    i: u64,
+) -> (Vec<f64>, std::result::Result<Model, String>) {
+    let mut rng = sample_rng(spec.seed, i);
+    let values: Vec<f64> = spec
+        .dispersions
+        .iter()
+        .map(|d| draw(&mut rng, d.distribution, d.nominal))
+        .collect();
+    let mut m = base.clone();
+    let mut err = None;
+    for (d, v) in spec.dispersions.iter().zip(&values) {
+        if let Err(e) = m.set(d.param, *v) {
+            err = Some(format!("{} = {v}: {e}", d.path));
+            break;
+        }
+    }
+    match err {
+        Some(e) => (values, Err(e)),
+        None => (values, Ok(m)),
+    }
+}
+
+struct Sample {
+    values: Vec<f64>,
+    flight: std::result::Result<(Summary, paradyn_design::Evaluation), String>,
+    /// The sample's own minimum firing height: Some(Ok(h)), Some(Err) when none in range or failed.
+    min_height: Option<std::result::Result<f64, String>>,
+}
+
+/// Feasible at release height `h`: the flight succeeds and meets every limit.
+fn feasible_at(m: &Model, c: &Constraints, h: f64) -> bool {
+    let mut m = m.clone();
+    if m.set(Param::ReleaseAltitude, h).is_err() {
+        return false;
+    }
+    match fly_summary(&m) {
+        Ok(s) => evaluate(&m, &s, c).feasible,
+        Err(_) => false,
+    }
+}
+
+/// The sample's own lowest feasible release height, by bisection on `[from, to]` to
+/// `tolerance` (the feasible end of the final bracket, so the answer is a feasible height).
+/// It first tries a bracket of ±`guess_width` around `guess` (the nominal model's answer):
+/// most samples fall inside it, which saves half the flights. It assumes the feasible heights
+/// above the answer form one interval; the verification flights check that assumption.
+pub fn sample_min_height(
+    m: &Model,
+    c: &Constraints,
+    spec: &MinHeightSpec,
+    guess: Option<f64>,
+) -> std::result::Result<f64, String> {
+    let (from, to, tol) = (spec.from, spec.to, spec.tolerance);
+    if !feasible_at(m, c, to) {
+        let mut mm = m.clone();
+        let why = match mm
+            .set(Param::ReleaseAltitude, to)
+            .map_err(|e| e.to_string())
+            .and_then(|_| fly_summary(&mm).map_err(|e| e.to_string()))
+        {
+            Ok(s) => evaluate(&mm, &s, c).violated().join(", "),
+            Err(e) => format!("flight failed: {e}"),
+        };
+        return Err(format!(
+            "no height up to {to} m meets the limits; at {to} m it breaks: {why}"
+        ));
+    }
+    if feasible_at(m, c, from) {
+        return Ok(from);
+    }
+    let (mut lo, mut hi) = (from, to);
+    if let Some(g) = guess {
+        let w = GUESS_HALF_WIDTH;
+        let (a, b) = ((g - w).max(from), (g + w).min(to));
+        if a > from && b < to && !feasible_at(m, c, a) && feasible_at(m, c, b) {
+            lo = a;
+            hi = b;
+        }
+    }
+    let mut iters = 0;
+    while hi - lo > tol && iters < 64 {
+        let mid = 0.5 * (lo + hi);
+        if feasible_at(m, c, mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+        iters += 1;
+    }
+    Ok(hi)
+}
+
+/// Half width of the first bracket around the nominal minimum height (m).
+const GUESS_HALF_WIDTH: f64 = 25.0;
+
+pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>) -> Result<Output> {
+    let limits = &st.limits;
+    let nominal_mh = spec
+        .min_height
+        .as_ref()
+        .map(|mh| sample_min_height(&st.model, limits, mh, None));
+    let guess = nominal_mh.as_ref().and_then(|r| r.as_ref().ok().copied());
+    let samples: Vec<Sample> = (0..spec.samples as u64)
+        .into_par_iter()
+        .map(|i| {
+            let (values, model) = sample_model(&st.model, spec, i);
+            let flight = model.as_ref().map_err(|e| e.clone()).and_then(|m| {
+                fly_summary(m)
+                    .map(|s| {
+                        let e = evaluate(m, &s, limits);
+                        (s, e)
+                    })
+                    .map_err(|e| e.to_string())
+            });
+            (hooks.progress)(1);
+            let min_height = spec.min_height.as_ref().map(|mh| {
+                let r = match &model {
+                    Ok(m) => sample_min_height(m, limits, mh, guess),
+                    Err(e) => Err(e.clone()),
+                };
+                (hooks.progress)(1);
+                r
+            });
+            Sample {
+                values,
+                flight,
+                min_height,
+            }
+        })
+        .collect();
+
+    let n = &st.name;
+    let chutes: Vec<String> = st.model.parachutes.iter().map(|p| p.name.clone()).collect();
+    let ok: Vec<&(Summary, paradyn_design::Evaluation)> =
+        samples.iter().filter_map(|s| s.flight.as_ref().ok()).collect();
+    let failed = samples.len() - ok.len();
+    let failure_examples: Vec<String> = samples
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| s.flight.as_ref().err().map(|e| format!("sample {i}: {e}")))
+        .take(MAX_FAILURE_EXAMPLES)
+        .collect();
+    let mut out = Output {
+        failed_items: failed,
+        failure_examples,
+        ..Default::default()
+    };
+
+    // Dispersions.
+    let mut td = Table::new(
+        format!("{n}-dispersions"),
+        "Dispersions (about the nominal value; widths in SI)",
+        &[
+            "path",
+            "nominal",
+            "unit",
+            "distribution",
+            "width_SI",
+            "sample_mean",
+            "sample_sd",
+        ],
+    );
+    for (j, d) in spec.dispersions.iter().enumerate() {
+        let w = match d.distribution {
+            Distribution::Normal { sd } => sd.resolve(d.nominal),
+            Distribution::Uniform { half_width } | Distribution::Triangular { half_width } => {
+                half_width.resolve(d.nominal)
+            }
+        };
+        let col: Vec<f64> = samples.iter().map(|s| s.values[j]).collect();
+        let (m, sd) = stats::mean_sd(&col).unwrap_or((f64::NAN, f64::NAN));
+        td.rows.push(vec![
+            d.path.as_str().into(),
+            d.nominal.into(),
+            d.param.dimension().si_unit().into(),
+            d.text.as_str().into(),
+            w.into(),
+            m.into(),
+            sd.into(),
+        ]);
+    }
+    out.tables.push(td);
+
+    // Percentiles.
+    let ps = [0.0, 1.0, 5.0, 50.0, 95.0, 99.0, 100.0];
+    let mut tp = Table::new(
+        format!("{n}-percentiles"),
+        format!("Percentiles over the {} successful samples", ok.len()),
+        &[
+            "quantity", "unit", "mean", "sd", "min", "p1", "p5", "p50", "p95", "p99", "max",
+        ],
+    );
+    let mut metrics: Vec<(String, &str, Vec<f64>)> = vec![
+        (
+            "impact velocity |v|".into(),
+            "m/s",
+            ok.iter().map(|(s, _)| s.impact.velocity).collect(),
+        ),
+        (
+            "rate of descent".into(),
+            "m/s",
+            ok.iter().map(|(s, _)| s.impact.descent_rate).collect(),
+        ),
+        (
+            "time of flight".into(),
+            "s",
+            ok.iter().map(|(s, _)| s.impact.time).collect(),
+        ),
+        (
+            "range".into(),
+            "m",
+            ok.iter().map(|(s, _)| s.impact.range).collect(),
+        ),
+    ];
+    for (i, c) in chutes.iter().enumerate() {
+        metrics.push((
+            format!("peak opening load {c}"),
+            "N",
+            ok.iter()
+                .filter_map(|(s, _)| s.parachutes.get(i).and_then(|p| p.peak_load))
+                .collect(),
+        ));
+    }
+    metrics.push((
+        "peak load factor".into(),
+        "g",
+        ok.iter().map(|(s, _)| s.peak_load_factor).collect(),
+    ));
+    let mut pct_json = serde_json::Map::new();
+    for (name, unit, v) in &metrics {
+        let sorted = stats::sorted(v.iter().copied());
+        let (m, sd) = stats::mean_sd(&sorted).unwrap_or((f64::NAN, f64::NAN));
+        let mut row: Vec<Cell> = vec![name.as_str().into(), (*unit).into(), m.into(), sd.into()];
+        let mut pj = serde_json::Map::new();
+        pj.insert("mean".into(), json!(m));
+        pj.insert("sd".into(), json!(sd));
+        for p in ps {
+            let x = stats::percentile_sorted(&sorted, p);
+            row.push(x.into());
+            pj.insert(format!("p{p}"), json!(x));
+        }
+        tp.rows.push(row);
+        pct_json.insert(name.clone(), serde_json::Value::Object(pj));
+    }
+    out.tables.push(tp);
+
+    // Probability of breaking each constraint.
+    let names: Vec<String> = ok
+        .first()
+        .map(|(_, e)| e.values.iter().map(|v| v.name.clone()).collect())
+        .unwrap_or_default();
+    let mut tc = Table::new(
+        format!("{n}-constraints"),
+        format!(
+            "Probability of breaking each limit ({:.0} % Wilson intervals, over successful samples)",
+            spec.confidence * 100.0
+        ),
+        &[
+            "constraint",
+            "broken",
+            "samples",
+            "probability",
+            "ci_low",
+            "ci_high",
+        ],
+    );
+    let mut cons_json = Vec::new();
+    let mut rows_for = |name: &str, k: usize| {
+        let (lo, hi) = stats::wilson(k, ok.len(), spec.confidence);
+        let p = if ok.is_empty() {
+            f64::NAN
+        } else {
+            k as f64 / ok.len() as f64
+        };
+        tc.rows.push(vec![
+            name.into(),
+            k.into(),
+            ok.len().into(),
+            p.into(),
+            lo.into(),
+            hi.into(),
+        ]);
+        cons_json.push(
+            json!({"constraint": name, "broken": k, "samples": ok.len(), "probability": p, "ci": [lo, hi]}),
+        );
+    };
+    for (j, name) in names.iter().enumerate() {
+        let k = ok
+            .iter()
+            .filter(|(_, e)| e.values.get(j).is_some_and(|v| !v.satisfied))
+            .count();
+        rows_for(name, k);
+    }
+    let any = ok.iter().filter(|(_, e)| !e.feasible).count();
+    rows_for("any limit", any);
+    tc.note = Some(format!(
+        "{failed} of {} samples failed (model rejected the drawn values or the flight failed); they are not in these counts.",
+        samples.len()
+    ));
+    out.tables.push(tc);
+
+    // Landing scatter in (range, impact velocity) with kσ ellipses.
+    let xs: Vec<f64> = ok.iter().map(|(s, _)| s.impact.range).collect();
+    let ys: Vec<f64> = ok.iter().map(|(s, _)| s.impact.velocity).collect();
+    let cov = stats::covariance(&xs, &ys);
+    let mut te = Table::new(
+        format!("{n}-ellipses"),
+        "Landing scatter: samples inside the kσ ellipse of (range, impact velocity)",
+        &[
+            "k",
+            "bivariate_normal_fraction",
+            "observed_fraction",
+            "semi_axis_range_m",
+            "mean_range_m",
+            "mean_velocity_m_s",
+        ],
+    );
+    let mut fig = Figure::new(
+        format!("{n}-landing"),
+        "Landing scatter with 1σ/2σ/3σ ellipses",
+        "downrange distance at touchdown (m)",
+        "impact velocity |v| (m/s)",
+    );
+    fig.series.push(Series {
+        label: format!("samples ({} drawn)", xs.len().min(MAX_SCATTER)),
+        style: Style::Dots,
+        color: 0,
+        points: xs
+            .iter()
+            .copied()
+            .zip(ys.iter().copied())
+            .take(MAX_SCATTER)
+            .collect(),
+        point_labels: Vec::new(),
+    });
+    if let Some(c) = cov {
+        for k in [1.0, 2.0, 3.0] {
+            let inside = xs
+                .iter()
+                .zip(&ys)
+                .filter(|(x, y)| stats::mahalanobis2(c, **x, **y) <= k * k)
+                .count();
+            te.rows.push(vec![
+                k.into(),
+                (1.0 - (-k * k / 2.0_f64).exp()).into(),
+                (inside as f64 / xs.len() as f64).into(),
+                (k * c.2.sqrt()).into(),
+                c.0.into(),
+                c.1.into(),
+            ]);
+            fig.series.push(Series {
+                label: format!("{k:.0}σ ellipse"),
+                style: Style::Line,
+                color: k as usize,
+                points: stats::ellipse(c, k, 120),
+                point_labels: Vec::new(),
+            });
+        }
+    }
+    if let Some(l) = limits.max_impact_velocity {
+        fig.y_rules.push(Rule {
+            at: l,
+            label: format!("limit {l} m/s"),
+        });
+    }
+    fig.caption = "The model is planar, so the landing point has one coordinate (downrange x); the scatter is drawn against the impact velocity. Ellipses: sample covariance, Mahalanobis distance k.".into();
+    te.note = Some("A bivariate normal holds 1 − exp(−k²/2) inside the kσ ellipse; the observed fractions show how far the scatter is from normal.".into());
+    out.figures.push(fig);
+    out.tables.push(te);
+
+    // CDFs.
+    let cdf = |v: &[f64]| -> Vec<(f64, f64)> {
+        let s = stats::sorted(v.iter().copied());
+        let pts: Vec<(f64, f64)> = s
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (*x, (i + 1) as f64 / s.len() as f64))
+            .collect();
+        super::thin(&pts, CDF_POINTS)
+    };
+    let mut f = Figure::new(
+        format!("{n}-impact-velocity-cdf"),
+        "Impact velocity: empirical distribution",
+        "impact velocity |v| (m/s)",
+        "fraction of samples at or below",
+    )
+    .line("empirical CDF", 0, cdf(&ys));
+    if let Some(l) = limits.max_impact_velocity {
+        f.x_rules.push(Rule {
+            at: l,
+            label: format!("limit {l} m/s"),
+        });
+    }
+    out.figures.push(f);
+    for (i, c) in chutes.iter().enumerate() {
+        let loads: Vec<f64> = ok
+            .iter()
+            .filter_map(|(s, _)| s.parachutes.get(i).and_then(|p| p.peak_load))
+            .map(|l| l / 1000.0)
+            .collect();
+        if loads.is_empty() {
+            continue;
+        }
+        let mut f = Figure::new(
+            format!("{n}-load-{c}-cdf"),
+            format!("Peak opening load of {c}: empirical distribution"),
+            "peak opening load (kN)",
+            "fraction of samples at or below",
+        )
+        .line("empirical CDF", 1, cdf(&loads));
+        if let Some(l) = limits.max_opening_load.iter().find(|l| &l.parachute == c) {
+            f.x_rules.push(Rule {
+                at: l.limit / 1000.0,
+                label: format!("limit {} kN", l.limit / 1000.0),
+            });
+        }
+        out.figures.push(f);
+    }
+
+    // Minimum firing height with probability q.
+    let mut mh_json = serde_json::Value::Null;
+    if let (Some(mh), Some(nominal)) = (&spec.min_height, nominal_mh) {
+        let hs: Vec<f64> = samples
+            .iter()
+            .map(|s| match &s.min_height {
+                Some(Ok(h)) => *h,
+                _ => f64::INFINITY,
+            })
+            .collect();
+        let none = hs.iter().filter(|h| !h.is_finite()).count();
+        let mut sorted = hs.clone();
+        sorted.sort_by(f64::total_cmp);
+        let nn = sorted.len();
+        let q_est = quantile_with_inf(&sorted, mh.probability);
+        let rank = stats::quantile_upper_rank(nn, mh.probability, mh.confidence);
+        let bound = rank.map(|r| sorted[r - 1]);
+        // Verification: every sample flown at the bound.
+        let verify = bound.filter(|b| b.is_finite()).map(|b| {
+            let broken: usize = (0..spec.samples as u64)
+                .into_par_iter()
+                .map(|i| {
+                    let (_, m) = sample_model(&st.model, spec, i);
+                    let bad = match m {
+                        Ok(mut m) => match m.set(Param::ReleaseAltitude, b) {
+                            Ok(()) => match fly_summary(&m) {
+                                Ok(s) => !evaluate(&m, &s, limits).feasible,
+                                Err(_) => true,
+                            },
+                            Err(_) => true,
+                        },
+                        Err(_) => true,
+                    };
+                    usize::from(bad)
+                })
+                .sum();
+            (b, broken)
+        });
+        let mut tm = Table::new(
+            format!("{n}-min-height"),
+            format!(
+                "Minimum firing height meeting the limits with probability {} ({} % confidence)",
+                mh.probability,
+                mh.confidence * 100.0
+            ),
+            &["quantity", "value", "unit"],
+        );
+        let h_text = |x: Option<f64>| -> Cell {
+            match x {
+                Some(v) if v.is_finite() => Cell::Num(v),
+                Some(_) => Cell::Text(format!("above {} m", mh.to)),
+                None => Cell::Text("too few samples".into()),
+            }
+        };
+        tm.rows.push(vec!["samples".into(), nn.into(), "".into()]);
+        tm.rows.push(vec![
+            format!(
+                "samples with no feasible height in {}..{} m (or failed)",
+                mh.from, mh.to
+            )
+            .into(),
+            none.into(),
+            "".into(),
+        ]);
+        tm.rows.push(vec![
+            "nominal model's minimum firing height".into(),
+            h_text(nominal.as_ref().ok().copied().or(Some(f64::INFINITY))),
+            "m".into(),
+        ]);
+        let p = stats::sorted(hs.iter().copied());
+        for pp in [50.0, 90.0, 99.0] {
+            tm.rows.push(vec![
+                format!("p{pp} of the samples' own minimum heights (finite ones)").into(),
+                stats::percentile_sorted(&p, pp).into(),
+                "m".into(),
+            ]);
+        }
+        tm.rows.push(vec![
+            format!("estimate: {}-quantile of the per-sample heights", mh.probability).into(),
+            h_text(Some(q_est)),
+            "m".into(),
+        ]);
+        tm.rows.push(vec![
+            "rank r of the upper confidence bound".into(),
+            rank.map_or(Cell::Empty, Cell::from),
+            "".into(),
+        ]);
+        tm.rows.push(vec![
+            format!("upper {} % confidence bound H_(r)", mh.confidence * 100.0).into(),
+            h_text(bound),
+            "m".into(),
+        ]);
+        if let Some((b, broken)) = verify {
+            let (lo, hi) = stats::wilson(broken, nn, spec.confidence);
+            tm.rows.push(vec![
+                format!("verification: samples breaking a limit when released at {b:.1} m").into(),
+                broken.into(),
+                "".into(),
+            ]);
+            tm.rows.push(vec![
+                "verification: probability of breaking a limit".into(),
+                (broken as f64 / nn as f64).into(),
+                "".into(),
+            ]);
+            tm.rows.push(vec![
+                "verification: Wilson interval low".into(),
+                lo.into(),
+                "".into(),
+            ]);
+            tm.rows.push(vec![
+                "verification: Wilson interval high".into(),
+                hi.into(),
+                "".into(),
+            ]);
+            out.findings.push(format!(
+                "Released at {b:.1} m, {broken} of {nn} samples break a limit (P = {:.4}, {:.0} % Wilson interval {:.4}..{:.4}; target ≤ {:.4}).",
+                broken as f64 / nn as f64,
+                spec.confidence * 100.0,
+                lo,
+                hi,
+                1.0 - mh.probability
+            ));
+        }
+        tm.note = Some(format!(
+            "Per sample: bisection of the release height over {}..{} m to {} m (first inside ±{GUESS_HALF_WIDTH} m of the nominal answer), \
+             feasibility judged by the designer's constraint evaluation. Estimate: empirical quantile; bound: distribution-free \
+             order statistic (binomial). Samples without a feasible height count as +∞.",
+            mh.from, mh.to, mh.tolerance
+        ));
+        out.findings.insert(
+            0,
+            match bound {
+                Some(b) if b.is_finite() => format!(
+                    "Minimum firing height meeting the limits with probability {}: {:.1} m (estimate), {:.1} m upper {:.0} % confidence bound; the nominal model needs {}.",
+                    mh.probability,
+                    q_est,
+                    b,
+                    mh.confidence * 100.0,
+                    match &nominal {
+                        Ok(h) => format!("{h:.1} m"),
+                        Err(e) => e.clone(),
+                    }
+                ),
+                Some(_) => {
+                    let mut why: Vec<(String, usize)> = Vec::new();
+                    for smp in &samples {
+                        if let Some(Err(e)) = &smp.min_height {
+                            let key = e.split_once("breaks: ").map_or(e.as_str(), |(_, w)| w).to_string();
+                            match why.iter_mut().find(|(k, _)| *k == key) {
+                                Some((_, n)) => *n += 1,
+                                None => why.push((key, 1)),
+                            }
+                        }
+                    }
+                    why.sort_by(|a, b| b.1.cmp(&a.1));
+                    format!(
+                        "No release height up to {} m meets the limits with probability {}: {} of {} samples break a limit even at {} m ({}).",
+                        mh.to,
+                        mh.probability,
+                        none,
+                        nn,
+                        mh.to,
+                        why.iter().take(4).map(|(k, n)| format!("{n}: {k}")).collect::<Vec<_>>().join("; ")
+                    )
+                }
+                None => format!("Too few samples to bound the {}-quantile.", mh.probability),
+            },
+        );
+        let finite: Vec<f64> = hs.iter().copied().filter(|h| h.is_finite()).collect();
+        let mut f = Figure::new(
+            format!("{n}-min-height-cdf"),
+            "Per-sample minimum firing height: empirical distribution",
+            "minimum release height meeting the limits (m)",
+            "fraction of samples at or below",
+        );
+        let s = stats::sorted(finite.iter().copied());
+        let pts: Vec<(f64, f64)> = s
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (*x, (i + 1) as f64 / nn as f64))
+            .collect();
+        f = f.line(
+            "empirical CDF (all samples in the denominator)",
+            0,
+            super::thin(&pts, CDF_POINTS),
+        );
+        if q_est.is_finite() {
+            f.x_rules.push(Rule {
+                at: q_est,
+                label: format!("q = {}", mh.probability),
+            });
+        }
+        if let Some(b) = bound.filter(|b| b.is_finite()) {
+            f.x_rules.push(Rule {
+                at: b,
+                label: "bound".into(),
+            });
+        }
+        out.figures.push(f);
+        mh_json = json!({
+            "probability": mh.probability,
+            "confidence": mh.confidence,
+            "estimate_m": finite_or_null(q_est),
+            "upper_bound_m": bound.and_then(|b| finite_or_null(b)),
+            "rank": rank,
+            "samples_without_feasible_height": none,
+            "nominal_m": nominal.as_ref().ok(),
+            "verification": verify.map(|(b, k)| json!({"release_altitude_m": b, "broken": k, "samples": nn,
+                "probability": k as f64 / nn as f64, "ci": stats::wilson(k, nn, spec.confidence)})),
+        });
+        out.tables.push(tm);
+    }
+
+    // Samples.
+    let mut cols: Vec<String> = vec!["sample".into()];
+    cols.extend(spec.dispersions.iter().map(|d| d.path.clone()));
+    cols.extend(
+        [
+            "status",
+            "impact_velocity_m_s",
+            "descent_rate_m_s",
+            "time_of_flight_s",
+            "range_m",
+        ]
+        .map(String::from),
+    );
+    for c in &chutes {
+        cols.push(format!("peak_load_{c}_N"));
+    }
+    cols.extend(["peak_load_factor_g", "limits_met"].map(String::from));
+    if spec.min_height.is_some() {
+        cols.push("min_height_m".into());
+    }
+    cols.push("error".into());
+    let mut ts = Table {
+        name: format!("{n}-samples"),
+        title: "Every sample (dispersed values in SI)".into(),
+        columns: cols,
+        rows: Vec::with_capacity(samples.len()),
+        note: None,
+    };
+    for (i, s) in samples.iter().enumerate() {
+        let mut row: Vec<Cell> = vec![i.into()];
+        row.extend(s.values.iter().map(|v| Cell::from(*v)));
+        let mut err = Cell::Empty;
+        match &s.flight {
+            Ok((f, e)) => {
+                row.push("ok".into());
+                row.extend(
+                    [
+                        f.impact.velocity,
+                        f.impact.descent_rate,
+                        f.impact.time,
+                        f.impact.range,
+                    ]
+                    .map(Cell::from),
+                );
+                for p in &f.parachutes {
+                    row.push(p.peak_load.into());
+                }
+                row.push(f.peak_load_factor.into());
+                row.push((if e.feasible { "yes" } else { "no" }).into());
+            }
+            Err(e) => {
+                row.push("failed".into());
+                for _ in 0..(4 + chutes.len() + 2) {
+                    row.push(Cell::Empty);
+                }
+                err = e.as_str().into();
+            }
+        }
+        if spec.min_height.is_some() {
+            row.push(match &s.min_height {
+                Some(Ok(h)) => Cell::Num(*h),
+                _ => Cell::Empty,
+            });
+        }
+        row.push(err);
+        ts.rows.push(row);
+    }
+    out.tables.push(ts);
+
+    out.findings.push(format!(
+        "{} samples (seed {}), {} failed; P(any limit broken) = {:.4}.",
+        samples.len(),
+        spec.seed,
+        failed,
+        if ok.is_empty() {
+            f64::NAN
+        } else {
+            any as f64 / ok.len() as f64
+        }
+    ));
+    out.summary = json!({
+        "samples": samples.len(),
+        "seed": spec.seed,
+        "failed_samples": failed,
+        "percentiles": pct_json,
+        "constraints": cons_json,
+        "min_height": mh_json,
+    });
+    Ok(out)
+}
+
+fn finite_or_null(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// Type-7 quantile of sorted data that may end in `+∞`.
+fn quantile_with_inf(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let h = (sorted.len() - 1) as f64 * q;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(sorted.len() - 1);
+    let frac = h - lo as f64;
+    if !sorted[lo].is_finite() || (frac > 0.0 && !sorted[hi].is_finite()) {
+        return f64::INFINITY;
+    }
+    if frac == 0.0 {
+        return sorted[lo];
+    }
+    sorted[lo] + frac * (sorted[hi] - sorted[lo])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streams_depend_on_seed_and_index_only() {
+        let a: u64 = sample_rng(7, 3).random();
+        let b: u64 = sample_rng(7, 3).random();
+        let c: u64 = sample_rng(7, 4).random();
+        let d: u64 = sample_rng(8, 3).random();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert_ne!(a, d);
+    }
+
+    #[test]
+    fn triangular_and_uniform_stay_in_their_support() {
+        let mut rng = sample_rng(1, 0);
+        for _ in 0..1000 {
+            let t = draw(
+                &mut rng,
+                Distribution::Triangular {
+                    half_width: crate::spec::Width::Absolute(2.0),
+                },
+                10.0,
+            );
+            assert!((8.0..=12.0).contains(&t));
+            let u = draw(
+                &mut rng,
+                Distribution::Uniform {
+                    half_width: crate::spec::Width::Relative(0.1),
+                },
+                10.0,
+            );
+            assert!((9.0..=11.0).contains(&u));
+        }
+    }
+
+    #[test]
+    fn quantile_with_infinities() {
+        assert_eq!(quantile_with_inf(&[1.0, 2.0, f64::INFINITY], 0.5), 2.0);
+        assert_eq!(quantile_with_inf(&[1.0, 2.0, f64::INFINITY], 0.9), f64::INFINITY);
+    }
+}

@@ -1,0 +1,312 @@
+//! The `sweep` study: one or more paths over lists or ranges (a grid when several), one
+//! flight per point — impact velocity, time of flight, range and peak loads against the first
+//! path (the paper's Figures 4 and 5), one curve per combination of the other paths.
+use paradyn_sim::fly_summary;
+use rayon::prelude::*;
+use serde_json::json;
+
+use super::{Hooks, Output, MAX_FAILURE_EXAMPLES};
+use crate::error::Result;
+use crate::figure::{Figure, Rule, Series, Style};
+use crate::spec::{Batch, Study, SweepSpec};
+use crate::table::{fmt_num, Cell, Table};
+
+/// Most curves per sweep figure; further combinations of the other paths are left out (said
+/// in the caption).
+const MAX_CURVES: usize = 8;
+
+struct Point {
+    values: Vec<f64>,
+    outcome: std::result::Result<(paradyn_sim::Summary, paradyn_design::Evaluation), String>,
+}
+
+pub fn run(_batch: &Batch, st: &Study, spec: &SweepSpec, hooks: &Hooks<'_>) -> Result<Output> {
+    let axes = &spec.axes;
+    let total: usize = axes.iter().map(|a| a.values.len()).product();
+    // Index → grid values, the last path varying fastest.
+    let points: Vec<Point> = (0..total)
+        .into_par_iter()
+        .map(|k| {
+            let mut rem = k;
+            let mut values = vec![0.0; axes.len()];
+            for (j, a) in axes.iter().enumerate().rev() {
+                values[j] = a.values[rem % a.values.len()];
+                rem /= a.values.len();
+            }
+            let mut m = st.model.clone();
+            let mut outcome = Ok(());
+            for (a, v) in axes.iter().zip(&values) {
+                if let Err(e) = m.set(a.param, *v) {
+                    outcome = Err(format!("{} = {v}: {e}", a.path));
+                    break;
+                }
+            }
+            let outcome = outcome.and_then(|_| {
+                fly_summary(&m)
+                    .map(|s| {
+                        let e = paradyn_design::evaluate(&m, &s, &st.limits);
+                        (s, e)
+                    })
+                    .map_err(|e| e.to_string())
+            });
+            (hooks.progress)(1);
+            Point { values, outcome }
+        })
+        .collect();
+
+    let chutes: Vec<String> = st.model.parachutes.iter().map(|p| p.name.clone()).collect();
+    let n = &st.name;
+    let mut cols: Vec<String> = axes
+        .iter()
+        .map(|a| {
+            let u = a.param.dimension().si_unit();
+            if u.is_empty() {
+                a.path.clone()
+            } else {
+                format!("{}_{}", a.path, u.replace('/', "_"))
+            }
+        })
+        .collect();
+    cols.extend(
+        [
+            "status",
+            "impact_velocity_m_s",
+            "descent_rate_m_s",
+            "time_of_flight_s",
+            "range_m",
+        ]
+        .map(String::from),
+    );
+    for c in &chutes {
+        cols.push(format!("peak_load_{c}_N"));
+    }
+    cols.extend(["peak_load_factor_g", "limits_met", "violated", "error"].map(String::from));
+    let mut t = Table {
+        name: format!("{n}-points"),
+        title: format!(
+            "Sweep over {}",
+            axes.iter()
+                .map(|a| a.path.as_str())
+                .collect::<Vec<_>>()
+                .join(" × ")
+        ),
+        columns: cols,
+        rows: Vec::new(),
+        note: None,
+    };
+    let mut failed = 0;
+    let mut examples = Vec::new();
+    let mut feasible_count = 0;
+    for p in &points {
+        let mut row: Vec<Cell> = p.values.iter().map(|v| Cell::from(*v)).collect();
+        match &p.outcome {
+            Ok((s, e)) => {
+                if e.feasible {
+                    feasible_count += 1;
+                }
+                row.push("ok".into());
+                row.push(s.impact.velocity.into());
+                row.push(s.impact.descent_rate.into());
+                row.push(s.impact.time.into());
+                row.push(s.impact.range.into());
+                for c in &s.parachutes {
+                    row.push(c.peak_load.into());
+                }
+                row.push(s.peak_load_factor.into());
+                row.push((if e.feasible { "yes" } else { "no" }).into());
+                row.push(e.violated().join("; ").into());
+                row.push(Cell::Empty);
+            }
+            Err(msg) => {
+                failed += 1;
+                if examples.len() < MAX_FAILURE_EXAMPLES {
+                    examples.push(format!("point {:?}: {msg}", p.values));
+                }
+                row.push("failed".into());
+                for _ in 0..(4 + chutes.len() + 1 + 2) {
+                    row.push(Cell::Empty);
+                }
+                row.push(msg.as_str().into());
+            }
+        }
+        t.rows.push(row);
+    }
+
+    let mut out = Output {
+        summary: json!({
+            "paths": axes.iter().map(|a| &a.path).collect::<Vec<_>>(),
+            "points": total,
+            "failed_points": failed,
+            "points_meeting_limits": feasible_count,
+        }),
+        failed_items: failed,
+        failure_examples: examples,
+        ..Default::default()
+    };
+    out.findings.push(format!(
+        "{total} flights; {feasible_count} meet every limit; {failed} failed."
+    ));
+    out.figures = figures(st, n, spec, &points, &chutes);
+    out.tables.push(t);
+    Ok(out)
+}
+
+fn figures(st: &Study, n: &str, spec: &SweepSpec, points: &[Point], chutes: &[String]) -> Vec<Figure> {
+    let axes = &spec.axes;
+    let a0 = &axes[0];
+    let u0 = a0.param.dimension().si_unit();
+    let xl = if u0.is_empty() {
+        a0.path.clone()
+    } else {
+        format!("{} ({u0})", a0.path)
+    };
+    // Group by the values of the other paths, in grid order.
+    let mut groups: Vec<(Vec<f64>, Vec<&Point>)> = Vec::new();
+    for p in points {
+        let key = p.values[1..].to_vec();
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(p),
+            None => groups.push((key, vec![p])),
+        }
+    }
+    let shown = super::thin(&(0..groups.len()).collect::<Vec<_>>(), MAX_CURVES);
+    let label = |key: &[f64]| -> String {
+        axes[1..]
+            .iter()
+            .zip(key)
+            .map(|(a, v)| format!("{} = {}", a.path, fmt_num(*v)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let omitted = groups.len() - shown.len();
+    let caption_tail = if omitted > 0 {
+        format!(
+            " {omitted} of {} curves are left out; the CSV has every point.",
+            groups.len()
+        )
+    } else {
+        String::new()
+    };
+    let mut figs = Vec::new();
+    let mut metric = |fname: &str,
+                      title: &str,
+                      yl: &str,
+                      f: &dyn Fn(&paradyn_sim::Summary) -> Vec<(String, Option<f64>)>,
+                      rules: Vec<Rule>| {
+        let mut fig = Figure::new(format!("{n}-{fname}"), title, &xl, yl);
+        let mut color = 0;
+        for gi in &shown {
+            let (key, pts) = &groups[*gi];
+            // Series names from the first successful point.
+            let mut by_series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+            for p in pts {
+                if let Ok((s, _)) = &p.outcome {
+                    for (name, v) in f(s) {
+                        let slot = match by_series.iter().position(|(n2, _)| *n2 == name) {
+                            Some(i) => i,
+                            None => {
+                                by_series.push((name.clone(), Vec::new()));
+                                by_series.len() - 1
+                            }
+                        };
+                        if let Some(v) = v {
+                            by_series[slot].1.push((p.values[0], v));
+                        }
+                    }
+                }
+            }
+            for (sname, pts) in by_series {
+                let lab = match (sname.is_empty(), key.is_empty()) {
+                    (true, true) => String::new(),
+                    (true, false) => label(key),
+                    (false, true) => sname,
+                    (false, false) => format!("{sname}, {}", label(key)),
+                };
+                fig.series.push(Series {
+                    label: lab,
+                    style: if pts.len() > 1 {
+                        Style::Line
+                    } else {
+                        Style::Markers
+                    },
+                    color,
+                    points: pts,
+                    point_labels: Vec::new(),
+                });
+                color += 1;
+            }
+        }
+        fig.y_rules = rules;
+        fig.y_from_zero = true;
+        fig.caption = format!("One flight per point.{caption_tail}");
+        figs.push(fig);
+    };
+    let kind = st.limits.impact_velocity;
+    let iv_rules = st
+        .limits
+        .max_impact_velocity
+        .map(|l| {
+            vec![Rule {
+                at: l,
+                label: format!("limit {l} m/s"),
+            }]
+        })
+        .unwrap_or_default();
+    metric(
+        "impact-velocity",
+        "Landing velocity (paper Fig. 4)",
+        "velocity at touchdown (m/s)",
+        &|s| {
+            let mut v = vec![("ground speed |v|".to_string(), Some(s.impact.velocity))];
+            if kind == paradyn_design::ImpactVelocityKind::Vertical
+                || s.impact.horizontal_velocity.abs() > 0.05
+            {
+                v.push(("rate of descent".to_string(), Some(s.impact.descent_rate)));
+            }
+            v
+        },
+        iv_rules,
+    );
+    metric(
+        "time-of-flight",
+        "Time of flight (paper Fig. 4)",
+        "time of flight (s)",
+        &|s| vec![(String::new(), Some(s.impact.time))],
+        Vec::new(),
+    );
+    metric(
+        "range",
+        "Horizontal range (paper Fig. 5)",
+        "horizontal range at touchdown (m)",
+        &|s| vec![(String::new(), Some(s.impact.range))],
+        Vec::new(),
+    );
+    let load_rules: Vec<Rule> = st
+        .limits
+        .max_opening_load
+        .iter()
+        .map(|l| Rule {
+            at: l.limit / 1000.0,
+            label: format!("{} limit {} kN", l.parachute, l.limit / 1000.0),
+        })
+        .collect();
+    metric(
+        "peak-loads",
+        "Peak opening loads",
+        "peak opening load (kN)",
+        &|s| {
+            chutes
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    (
+                        c.clone(),
+                        s.parachutes.get(i).and_then(|p| p.peak_load).map(|l| l / 1000.0),
+                    )
+                })
+                .collect()
+        },
+        load_rules,
+    );
+    figs
+}

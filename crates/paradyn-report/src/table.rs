@@ -1,0 +1,260 @@
+//! Tables: what every study produces, written as CSV (full precision) and shown in the report
+//! (Markdown and HTML, rounded for reading). Units are in the column names (`time_s`).
+use serde::{Deserialize, Serialize};
+
+/// One cell: a number, a text, or nothing (a value that does not exist, e.g. a failed sample).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Cell {
+    Num(f64),
+    Text(String),
+    Empty,
+}
+
+impl From<f64> for Cell {
+    fn from(x: f64) -> Self {
+        if x.is_finite() {
+            Cell::Num(x)
+        } else {
+            Cell::Empty
+        }
+    }
+}
+
+impl From<Option<f64>> for Cell {
+    fn from(x: Option<f64>) -> Self {
+        x.map_or(Cell::Empty, Cell::from)
+    }
+}
+
+impl From<&str> for Cell {
+    fn from(s: &str) -> Self {
+        Cell::Text(s.to_string())
+    }
+}
+
+impl From<String> for Cell {
+    fn from(s: String) -> Self {
+        Cell::Text(s)
+    }
+}
+
+impl From<usize> for Cell {
+    fn from(x: usize) -> Self {
+        Cell::Num(x as f64)
+    }
+}
+
+/// A table with a file name (`data/NAME.csv`) and a title.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Table {
+    pub name: String,
+    pub title: String,
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<Cell>>,
+    /// Shown under the table.
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+/// Tables longer than this are linked from the report, not printed in it.
+pub const MAX_INLINE_ROWS: usize = 40;
+
+/// A number for reading: about four significant digits, no exponent for usual magnitudes.
+pub fn fmt_num(x: f64) -> String {
+    if !x.is_finite() {
+        return "—".into();
+    }
+    let a = x.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if a >= 1e6 || a < 1e-3 {
+        format!("{x:.3e}")
+    } else if a >= 1000.0 {
+        format!("{x:.0}")
+    } else if a >= 100.0 {
+        format!("{x:.1}")
+    } else if a >= 10.0 {
+        format!("{x:.2}")
+    } else if a >= 1.0 {
+        format!("{x:.3}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+impl Cell {
+    fn csv(&self) -> String {
+        match self {
+            Cell::Num(x) => format!("{x}"),
+            Cell::Text(s) => s.clone(),
+            Cell::Empty => String::new(),
+        }
+    }
+    fn show(&self) -> String {
+        match self {
+            Cell::Num(x) => fmt_num(*x),
+            Cell::Text(s) => s.clone(),
+            Cell::Empty => "—".into(),
+        }
+    }
+    pub fn num(&self) -> Option<f64> {
+        match self {
+            Cell::Num(x) => Some(*x),
+            _ => None,
+        }
+    }
+}
+
+impl Table {
+    pub fn new(name: impl Into<String>, title: impl Into<String>, columns: &[&str]) -> Self {
+        Self {
+            name: name.into(),
+            title: title.into(),
+            columns: columns.iter().map(|s| s.to_string()).collect(),
+            rows: Vec::new(),
+            note: None,
+        }
+    }
+
+    /// The table as CSV with a header row.
+    pub fn to_csv(&self) -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        // Writing into a Vec cannot fail; a failure would only drop the row.
+        let _ = w.write_record(&self.columns);
+        for r in &self.rows {
+            let _ = w.write_record(r.iter().map(Cell::csv));
+        }
+        let bytes = w.into_inner().unwrap_or_default();
+        String::from_utf8(bytes).unwrap_or_default()
+    }
+
+    /// Index of column `name`.
+    pub fn col(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+
+    /// The numbers of a column (empty cells dropped).
+    pub fn column(&self, name: &str) -> Vec<f64> {
+        match self.col(name) {
+            Some(j) => self
+                .rows
+                .iter()
+                .filter_map(|r| r.get(j).and_then(Cell::num))
+                .collect(),
+            None => Vec::new(),
+        }
+    }
+
+    pub fn inline(&self) -> bool {
+        self.rows.len() <= MAX_INLINE_ROWS
+    }
+
+    /// Markdown (inline tables only; long ones are a link).
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!(
+            "**{}** ([data/{}.csv](data/{}.csv))\n\n",
+            self.title, self.name, self.name
+        );
+        if !self.inline() {
+            s.push_str(&format!(
+                "{} rows: too long to print here; see the CSV file.\n\n",
+                self.rows.len()
+            ));
+        } else {
+            s.push_str(&format!("| {} |\n", self.columns.join(" | ")));
+            s.push_str(&format!("|{}\n", "---|".repeat(self.columns.len())));
+            for r in &self.rows {
+                let cells: Vec<String> = r.iter().map(|c| c.show().replace('|', "\\|")).collect();
+                s.push_str(&format!("| {} |\n", cells.join(" | ")));
+            }
+            s.push('\n');
+        }
+        if let Some(n) = &self.note {
+            s.push_str(&format!("{n}\n\n"));
+        }
+        s
+    }
+
+    /// HTML (inline tables only; long ones are a link).
+    pub fn to_html(&self) -> String {
+        let mut s = format!(
+            "<div class=\"table\"><p class=\"caption\"><b>{}</b> (<a href=\"data/{}.csv\">data/{}.csv</a>)</p>\n",
+            esc(&self.title),
+            esc(&self.name),
+            esc(&self.name)
+        );
+        if !self.inline() {
+            s.push_str(&format!(
+                "<p>{} rows: too long to print here; see the CSV file.</p>\n",
+                self.rows.len()
+            ));
+        } else {
+            s.push_str("<table><thead><tr>");
+            for c in &self.columns {
+                s.push_str(&format!("<th>{}</th>", esc(c)));
+            }
+            s.push_str("</tr></thead><tbody>\n");
+            for r in &self.rows {
+                s.push_str("<tr>");
+                for c in r {
+                    let cls = if matches!(c, Cell::Num(_)) {
+                        " class=\"n\""
+                    } else {
+                        ""
+                    };
+                    s.push_str(&format!("<td{cls}>{}</td>", esc(&c.show())));
+                }
+                s.push_str("</tr>\n");
+            }
+            s.push_str("</tbody></table>\n");
+        }
+        if let Some(n) = &self.note {
+            s.push_str(&format!("<p class=\"note\">{}</p>\n", esc(n)));
+        }
+        s.push_str("</div>\n");
+        s
+    }
+}
+
+/// Escape text for HTML and XML.
+pub fn esc(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&#39;"),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_markdown_html_and_json_round_trip() {
+        let mut t = Table::new("t", "A <table>", &["x_m", "label"]);
+        t.rows.push(vec![Cell::from(1.5), Cell::from("a,b")]);
+        t.rows.push(vec![Cell::from(f64::NAN), Cell::Empty]);
+        assert_eq!(t.to_csv(), "x_m,label\n1.5,\"a,b\"\n,\n");
+        assert!(t.to_markdown().contains("| 1.500 | a,b |"));
+        assert!(t.to_html().contains("A &lt;table&gt;"));
+        let back: Table = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
+        assert_eq!(back, t);
+        assert_eq!(t.column("x_m"), vec![1.5]);
+    }
+
+    #[test]
+    fn numbers_read_well() {
+        assert_eq!(fmt_num(37736.2), "37736");
+        assert_eq!(fmt_num(6.2271), "6.227");
+        assert_eq!(fmt_num(0.18274), "0.1827");
+        assert_eq!(fmt_num(f64::INFINITY), "—");
+    }
+}
