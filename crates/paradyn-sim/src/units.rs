@@ -69,6 +69,8 @@ impl Dimension {
 const UNITS: &[(&str, Dimension, f64)] = &[
     ("m", Dimension::Length, 1.0),
     ("km", Dimension::Length, 1000.0),
+    ("cm", Dimension::Length, 0.01),
+    ("mm", Dimension::Length, 0.001),
     ("ft", Dimension::Length, 0.3048),
     ("m/s", Dimension::Velocity, 1.0),
     ("km/h", Dimension::Velocity, 1000.0 / 3600.0),
@@ -129,6 +131,8 @@ pub enum UnitError {
     BareAngle { value: String },
     #[error("{text:?} is not a finite number")]
     NotFinite { text: String },
+    #[error("{text:?}: {reason}")]
+    BadRange { text: String, reason: String },
 }
 
 fn example(dim: Dimension) -> String {
@@ -209,6 +213,25 @@ pub fn parse_str(text: &str, dim: Dimension) -> Result<f64, UnitError> {
             },
         }),
     }
+}
+
+/// Parse a range `LO..HI` (each end with its unit, `"10 m..5 km"`) into an increasing pair.
+pub fn parse_range(text: &str, dim: Dimension) -> Result<(f64, f64), UnitError> {
+    let Some((a, b)) = text.split_once("..") else {
+        return Err(UnitError::BadRange {
+            text: text.into(),
+            reason: format!("expected LO..HI, e.g. \"{}..{}\"", example(dim), example(dim)),
+        });
+    };
+    let lo = parse_str(a, dim)?;
+    let hi = parse_str(b, dim)?;
+    if lo >= hi {
+        return Err(UnitError::BadRange {
+            text: text.into(),
+            reason: "the lower end must be below the upper end".into(),
+        });
+    }
+    Ok((lo, hi))
 }
 
 /// A bare number: SI, except an angle, which must carry a unit.
@@ -311,6 +334,26 @@ mod tests {
         assert!(close(parse_str("500 g", Mass).unwrap(), 0.5));
         assert!(close(parse_str("-1.5e2 m", Length).unwrap(), -150.0));
         assert!(close(parse_str("80ms", Time).unwrap(), 0.08));
+        assert!(close(parse_str("1 cm", Length).unwrap(), 0.01));
+        assert!(close(parse_str("5 mm", Length).unwrap(), 0.005));
+    }
+
+    #[test]
+    fn ranges() {
+        assert_eq!(parse_range("10 m..5 km", Length).unwrap(), (10.0, 5000.0));
+        assert!(close(parse_range("3 s..12 s", Time).unwrap().1, 12.0));
+        assert!(matches!(
+            parse_range("10 m", Length),
+            Err(UnitError::BadRange { .. })
+        ));
+        assert!(matches!(
+            parse_range("50 m..10 m", Length),
+            Err(UnitError::BadRange { .. })
+        ));
+        assert!(matches!(
+            parse_range("3 s..12 m", Time),
+            Err(UnitError::WrongDimension { .. })
+        ));
     }
 
     #[test]
