@@ -247,76 +247,14 @@ pub fn minimise_on_interval(f: &impl Fn(f64) -> f64, lo: f64, hi: f64) -> Result
     Ok(if fx <= fs[best] { x } else { xs[best] })
 }
 
-/// Brent's minimisation on [a, b] starting from x (Numerical Recipes' `brent`, bounded).
-fn brent(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, x0: f64, f0: f64) -> Result<(f64, f64), FitError> {
-    const GOLD: f64 = 0.381_966_011_250_105_1;
-    let (mut x, mut w, mut v) = (x0, x0, x0);
-    let (mut fx, mut fw, mut fv) = (f0, f0, f0);
-    let (mut d, mut e) = (0.0f64, 0.0f64);
-    for _ in 0..BRENT_MAX_ITER {
-        let xm = 0.5 * (a + b);
-        let tol1 = 1e-12 * x.abs() + 1e-14;
-        let tol2 = 2.0 * tol1;
-        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
-            return Ok((x, fx));
+/// Brent's minimisation on [a, b] from the known point `(x0, f0)` (the simulator's
+/// [`paradyn_sim::ode::minimize`]), with this crate's iteration-limit error.
+fn brent(f: &impl Fn(f64) -> f64, a: f64, b: f64, x0: f64, f0: f64) -> Result<(f64, f64), FitError> {
+    paradyn_sim::ode::minimize(f, a, b, Some((x0, f0)), 1e-14, BRENT_MAX_ITER).ok_or_else(|| {
+        FitError::IterationLimit {
+            stage: "inner line search over A (Brent)".into(),
+            limit: BRENT_MAX_ITER as u64,
         }
-        let mut golden = true;
-        if e.abs() > tol1 {
-            let r = (x - w) * (fx - fv);
-            let mut q = (x - v) * (fx - fw);
-            let mut p = (x - v) * q - (x - w) * r;
-            q = 2.0 * (q - r);
-            if q > 0.0 {
-                p = -p;
-            }
-            q = q.abs();
-            let etemp = e;
-            e = d;
-            if p.abs() < (0.5 * q * etemp).abs() && p > q * (a - x) && p < q * (b - x) {
-                d = p / q;
-                let u = x + d;
-                if u - a < tol2 || b - u < tol2 {
-                    d = tol1.copysign(xm - x);
-                }
-                golden = false;
-            }
-        }
-        if golden {
-            e = if x >= xm { a - x } else { b - x };
-            d = GOLD * e;
-        }
-        let u = if d.abs() >= tol1 {
-            x + d
-        } else {
-            x + tol1.copysign(d)
-        };
-        let fu = f(u);
-        if fu <= fx {
-            if u >= x {
-                a = x;
-            } else {
-                b = x;
-            }
-            (v, w, x) = (w, x, u);
-            (fv, fw, fx) = (fw, fx, fu);
-        } else {
-            if u < x {
-                a = u;
-            } else {
-                b = u;
-            }
-            if fu <= fw || w == x {
-                (v, w) = (w, u);
-                (fv, fw) = (fw, fu);
-            } else if fu <= fv || v == x || v == w {
-                v = u;
-                fv = fu;
-            }
-        }
-    }
-    Err(FitError::IterationLimit {
-        stage: "inner line search over A (Brent)".into(),
-        limit: BRENT_MAX_ITER as u64,
     })
 }
 

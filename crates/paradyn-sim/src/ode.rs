@@ -469,20 +469,27 @@ pub fn brent<G: FnMut(f64) -> f64>(
     b
 }
 
-/// Brent's method (golden section with parabolic steps, as in Brent's `fmin`) for the
-/// maximum of `g` on `[a, b]`, to an abscissa tolerance `tol`; returns `(t, g(t))`.
-pub fn maximize<G: FnMut(f64) -> f64>(
+/// Brent's method (golden section with parabolic steps, Brent's `fmin`) for the minimum of
+/// `g` on `[a, b]`. It starts from `start = (x0, g(x0))` if given (a point inside the bracket
+/// that is already known), else from the golden point. The abscissa tolerance is
+/// `tol + 1e-12·|x|`. Returns `(x, g(x))`, or `None` if `max_iter` iterations did not converge.
+pub fn minimize<G: FnMut(f64) -> f64>(
     mut g: G,
     mut a: f64,
     mut b: f64,
+    start: Option<(f64, f64)>,
     tol: f64,
     max_iter: usize,
-) -> (f64, f64) {
+) -> Option<(f64, f64)> {
     const CGOLD: f64 = 0.381_966_011_250_105_1;
-    let mut f = |x: f64| -g(x);
-    let mut x = a + CGOLD * (b - a);
+    let (mut x, mut fx) = match start {
+        Some(p) => p,
+        None => {
+            let x = a + CGOLD * (b - a);
+            (x, g(x))
+        }
+    };
     let (mut w, mut v) = (x, x);
-    let mut fx = f(x);
     let (mut fw, mut fv) = (fx, fx);
     let mut d: f64 = 0.0;
     let mut e: f64 = 0.0;
@@ -491,7 +498,7 @@ pub fn maximize<G: FnMut(f64) -> f64>(
         let tol1 = tol + 1e-12 * x.abs();
         let tol2 = 2.0 * tol1;
         if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
-            break;
+            return Some((x, fx));
         }
         let mut golden = true;
         if e.abs() > tol1 {
@@ -523,19 +530,15 @@ pub fn maximize<G: FnMut(f64) -> f64>(
         } else {
             x + tol1.copysign(d)
         };
-        let fu = f(u);
+        let fu = g(u);
         if fu <= fx {
             if u >= x {
                 a = x;
             } else {
                 b = x;
             }
-            v = w;
-            fv = fw;
-            w = x;
-            fw = fx;
-            x = u;
-            fx = fu;
+            (v, w, x) = (w, x, u);
+            (fv, fw, fx) = (fw, fx, fu);
         } else {
             if u < x {
                 a = u;
@@ -543,17 +546,33 @@ pub fn maximize<G: FnMut(f64) -> f64>(
                 b = u;
             }
             if fu <= fw || w == x {
-                v = w;
-                fv = fw;
-                w = u;
-                fw = fu;
+                (v, w) = (w, u);
+                (fv, fw) = (fw, fu);
             } else if fu <= fv || v == x || v == w {
                 v = u;
                 fv = fu;
             }
         }
     }
-    (x, -fx)
+    None
+}
+
+/// The maximum of `g` on `[a, b]` by [`minimize`] on `−g`; returns `(t, g(t))`. Where the
+/// iterations run out (not seen: a smooth peak takes a few tens) the best point so far is
+/// returned, a lower bound of the supremum.
+pub fn maximize<G: FnMut(f64) -> f64>(mut g: G, a: f64, b: f64, tol: f64, max_iter: usize) -> (f64, f64) {
+    let mut best = (a, f64::NEG_INFINITY);
+    let mut f = |x: f64| {
+        let v = g(x);
+        if v > best.1 {
+            best = (x, v);
+        }
+        -v
+    };
+    match minimize(&mut f, a, b, None, tol, max_iter) {
+        Some((x, fx)) => (x, -fx),
+        None => best,
+    }
 }
 
 #[cfg(test)]
