@@ -82,8 +82,10 @@ const UNITS: &[(&str, Dimension, f64)] = &[
     ("lb", Dimension::Mass, 0.453_592_37),
     ("m2", Dimension::Area, 1.0),
     ("m^2", Dimension::Area, 1.0),
+    ("m²", Dimension::Area, 1.0),
     ("ft2", Dimension::Area, 0.3048 * 0.3048),
     ("ft^2", Dimension::Area, 0.3048 * 0.3048),
+    ("ft²", Dimension::Area, 0.3048 * 0.3048),
     ("N", Dimension::Force, 1.0),
     ("kN", Dimension::Force, 1000.0),
     ("lbf", Dimension::Force, 4.448_221_615_260_5),
@@ -91,10 +93,12 @@ const UNITS: &[(&str, Dimension, f64)] = &[
     ("ms", Dimension::Time, 1e-3),
     ("min", Dimension::Time, 60.0),
     ("deg", Dimension::Angle, std::f64::consts::PI / 180.0),
+    ("°", Dimension::Angle, std::f64::consts::PI / 180.0),
     ("rad", Dimension::Angle, 1.0),
     ("K", Dimension::Temperature, 1.0),
     ("kg/m3", Dimension::Density, 1.0),
     ("kg/m^3", Dimension::Density, 1.0),
+    ("kg/m³", Dimension::Density, 1.0),
 ];
 
 /// Why a quantity could not be read.
@@ -336,6 +340,9 @@ mod tests {
         assert!(close(parse_str("80ms", Time).unwrap(), 0.08));
         assert!(close(parse_str("1 cm", Length).unwrap(), 0.01));
         assert!(close(parse_str("5 mm", Length).unwrap(), 0.005));
+        assert!(close(parse_str("2.26 m²", Area).unwrap(), 2.26));
+        assert!(close(parse_str("1.1 kg/m³", Density).unwrap(), 1.1));
+        assert!(close(parse_str("30°", Angle).unwrap(), std::f64::consts::PI / 6.0));
     }
 
     #[test]
