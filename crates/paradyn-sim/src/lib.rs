@@ -4,6 +4,7 @@
 //! `serde_json::Value`, is validated once into a [`model::Model`], and is flown by
 //! [`flight::fly`]. The physics is `shared/MODEL.md` (the paper's eqs. 1–14).
 pub mod atmosphere;
+pub mod dop853;
 pub mod error;
 pub mod filling;
 pub mod flight;
