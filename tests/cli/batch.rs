@@ -1,1 +1,276 @@
-//! `paradyn batch` tests.
+//! `paradyn batch` tests: small batches of the standard case (debug builds stay fast).
+use std::fs;
+use std::path::Path;
+
+use crate::common::*;
+
+/// A small batch of the standard case with every study kind.
+fn small_batch(dir: &Path, samples: usize, extra_dispersion: &str) -> String {
+    let sirac = root().join("configs/sirac.json");
+    write(
+        dir,
+        "batch.json",
+        &format!(
+            r#"{{
+  "scenario": {sirac:?},
+  "limits": {{"max_impact_velocity": "7 m/s", "max_opening_load": {{"drag": "45 kN"}}, "altitude_range": "100 m..1500 m"}},
+  "studies": [
+    {{"name": "flight", "kind": "flight"}},
+    {{"name": "alt", "kind": "sweep", "paths": [{{"path": "release.altitude", "values": ["300 m", "457.2 m", "900 m"]}}]}},
+    {{"name": "minalt", "kind": "min-altitude", "tolerance": "1 cm"}},
+    {{"name": "mc", "kind": "monte-carlo", "samples": {samples}, "seed": 42,
+      "dispersions": [{{"path": "store.mass", "distribution": "normal", "sd": "1 %"}},
+                      {{"path": "parachutes.drag.filling.c", "distribution": "triangular", "half_width": "10 %"}},
+                      {{"path": "sequence.timer1.trigger.time", "distribution": "uniform", "half_width": "20 ms"}}{extra_dispersion}],
+      "min_height": {{"probability": 0.9, "from": "200 m", "to": "1500 m"}}}}
+  ]
+}}"#
+        ),
+    )
+}
+
+fn read(p: &Path) -> String {
+    fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&read(&out.join("summary.json"))).unwrap()
+}
+
+fn study<'a>(s: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    s["studies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["name"] == name)
+        .unwrap_or_else(|| panic!("no study {name}"))
+}
+
+#[test]
+fn batch_writes_every_output_and_agrees_with_simulate_and_design() {
+    let dir = scratch("batch-all");
+    let b = small_batch(&dir, 20, "");
+    let out = dir.join("out");
+    let r = paradyn(&["batch", &b, "--out", out.to_str().unwrap()]).ok();
+    assert!(r.stdout.contains("report:"), "{}", r.stdout);
+    for f in [
+        "report.html",
+        "report.md",
+        "summary.json",
+        "inputs/batch.json",
+        "inputs/scenario.json",
+        "inputs/manifest.json",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let s = summary(&out);
+    assert_eq!(s["version"], env!("CARGO_PKG_VERSION"));
+    // Every SVG parses as XML; every table is a CSV with a header.
+    let figs: Vec<_> = fs::read_dir(out.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(figs.len() >= 10, "{figs:?}");
+    for f in &figs {
+        let text = read(f);
+        let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+    }
+    let csvs: Vec<_> = fs::read_dir(out.join("data"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(csvs.iter().any(|p| p.ends_with("alt-points.csv")));
+    for c in &csvs {
+        assert!(
+            read(c).lines().next().is_some_and(|h| h.contains(',')),
+            "{}",
+            c.display()
+        );
+    }
+    // The HTML is self-contained: inline SVG, no external resources.
+    let html = read(&out.join("report.html"));
+    assert!(html.contains("<svg") && !html.contains("http://cdn") && !html.contains("src=\"http"));
+    // Numbers agree with `simulate`.
+    let sim = paradyn(&["simulate", "configs/sirac.json", "--format", "json"])
+        .ok()
+        .json();
+    let fl = &study(&s, "flight")["summary"]["flight"];
+    assert_eq!(fl["impact"]["velocity"], sim["impact"]["velocity"]);
+    assert_eq!(fl["impact"]["time"], sim["impact"]["time"]);
+    assert_eq!(
+        fl["parachutes"][1]["peak_load"],
+        sim["parachutes"][1]["peak_load"]
+    );
+    let sim900 = paradyn(&[
+        "simulate",
+        "configs/sirac.json",
+        "--altitude",
+        "900 m",
+        "--format",
+        "json",
+    ])
+    .ok()
+    .json();
+    let pts = read(&out.join("data/alt-points.csv"));
+    let row900 = pts.lines().find(|l| l.starts_with("900,")).unwrap();
+    let v: f64 = row900.split(',').nth(2).unwrap().parse().unwrap();
+    assert_eq!(v, sim900["impact"]["velocity"].as_f64().unwrap());
+    // The designer study agrees with the designer called directly (the MC's nominal height too).
+    let h = study(&s, "minalt")["summary"]["min_altitude_m"].as_f64().unwrap();
+    assert!((350.0..450.0).contains(&h), "{h}");
+    let design = paradyn(&[
+        "design",
+        "configs/sirac.json",
+        "--min-altitude",
+        "--max-impact-velocity",
+        "7 m/s",
+        "--max-opening-load",
+        "drag=45 kN",
+        "--format",
+        "json",
+    ]);
+    if design.code == 0 {
+        let j = design.json();
+        if let Some(d) = j.pointer("/min_altitude").and_then(|v| v.as_f64()) {
+            assert!((d - h).abs() < 0.05, "design {d} vs batch {h}");
+        }
+    }
+    let mh = &study(&s, "mc")["summary"]["min_height"];
+    assert!((mh["nominal_m"].as_f64().unwrap() - h).abs() < 0.6, "{mh}");
+}
+
+#[test]
+fn results_do_not_depend_on_jobs() {
+    let dir = scratch("batch-jobs");
+    let b = small_batch(&dir, 16, "");
+    let (o1, o2) = (dir.join("j1"), dir.join("j2"));
+    paradyn(&["batch", &b, "--out", o1.to_str().unwrap(), "--jobs", "1"]).ok();
+    paradyn(&["batch", &b, "--out", o2.to_str().unwrap(), "--jobs", "2"]).ok();
+    for f in [
+        "summary.json",
+        "data/mc-samples.csv",
+        "data/mc-percentiles.csv",
+        "figures/mc-landing.svg",
+    ] {
+        assert_eq!(
+            read(&o1.join(f)),
+            read(&o2.join(f)),
+            "{f} differs between --jobs 1 and 2"
+        );
+    }
+}
+
+#[test]
+fn a_failing_sample_does_not_stop_the_batch_unless_strict() {
+    let dir = scratch("batch-fail");
+    // A pilot-chute mass sd of 300 % makes many masses negative: the model rejects those samples.
+    let b = small_batch(
+        &dir,
+        12,
+        r#", {"path": "parachutes.pilot.mass", "distribution": "normal", "sd": "300 %"}"#,
+    );
+    let out = dir.join("out");
+    let r = paradyn(&["batch", &b, "--out", out.to_str().unwrap()]).ok();
+    assert!(r.stdout.contains("items failed"), "{}", r.stdout);
+    let s = summary(&out);
+    let mc = study(&s, "mc");
+    assert_eq!(mc["status"], "ok");
+    let failed = mc["failed_items"].as_u64().unwrap();
+    assert!(failed > 0 && failed < 12, "{failed}");
+    assert!(read(&out.join("data/mc-samples.csv")).contains("failed"));
+    let strict = paradyn(&[
+        "batch",
+        &b,
+        "--out",
+        dir.join("strict").to_str().unwrap(),
+        "--strict",
+    ]);
+    assert_eq!(strict.code, 1, "{}", strict.stderr);
+    assert!(dir.join("strict/report.html").is_file());
+}
+
+#[test]
+fn resume_reuses_finished_studies() {
+    let dir = scratch("batch-resume");
+    let b = small_batch(&dir, 8, "");
+    let out = dir.join("out");
+    paradyn(&["batch", &b, "--out", out.to_str().unwrap()]).ok();
+    let first = read(&out.join("studies/mc.json"));
+    // Without --resume a non-empty directory is refused.
+    let again = paradyn(&["batch", &b, "--out", out.to_str().unwrap()]);
+    assert_eq!(again.code, 2, "{}", again.stderr);
+    assert!(again.stderr.contains("--resume"));
+    // Simulate an interrupted run: one study missing, the report gone.
+    fs::remove_file(out.join("studies/alt.json")).unwrap();
+    fs::remove_file(out.join("report.html")).unwrap();
+    let r = paradyn(&["batch", &b, "--out", out.to_str().unwrap(), "--resume"]).ok();
+    assert!(r.stdout.contains("(reused)"), "{}", r.stdout);
+    let alt_line = r.stdout.lines().find(|l| l.starts_with("alt")).unwrap();
+    assert!(!alt_line.contains("reused"), "{alt_line}");
+    assert_eq!(read(&out.join("studies/mc.json")), first);
+    assert!(out.join("studies/alt.json").is_file() && out.join("report.html").is_file());
+    // No temporary files are left behind.
+    for e in fs::read_dir(out.join("studies")).unwrap() {
+        let n = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!n.contains(".tmp-"), "{n}");
+    }
+}
+
+#[test]
+fn invalid_batch_files_exit_2_naming_file_and_field() {
+    let dir = scratch("batch-invalid");
+    let sirac = root().join("configs/sirac.json");
+    let b = write(
+        &dir,
+        "bad.json",
+        &format!(
+            r#"{{"scenario": {sirac:?}, "studies": [{{"name": "s", "kind": "sweep", "paths": [{{"path": "release.altitude", "valuez": [1]}}]}}]}}"#
+        ),
+    );
+    let r = paradyn(&["batch", &b, "--out", dir.join("o").to_str().unwrap()]);
+    assert_eq!(r.code, 2);
+    assert!(
+        r.stderr.contains("bad.json")
+            && r.stderr.contains("studies[0].paths[0]")
+            && r.stderr.contains("valuez"),
+        "{}",
+        r.stderr
+    );
+    let b = write(&dir, "bad2.json", r#"{"scenario": "nope.json", "studies": []}"#);
+    let r = paradyn(&["batch", &b, "--out", dir.join("o2").to_str().unwrap()]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("nope.json"), "{}", r.stderr);
+    let b = write(
+        &dir,
+        "bad3.json",
+        &format!(
+            r#"{{"scenario": {sirac:?}, "studies": [{{"name": "m", "kind": "monte-carlo", "samples": 5, "seed": 1, "dispersions": [{{"path": "store.colour", "distribution": "normal", "sd": 1}}]}}]}}"#
+        ),
+    );
+    let r = paradyn(&["batch", &b, "--out", dir.join("o3").to_str().unwrap()]);
+    assert_eq!(r.code, 2);
+    assert!(
+        r.stderr.contains("studies[0].dispersions[0].path"),
+        "{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn report_renders_in_headless_chromium() {
+    let dir = scratch("batch-browser");
+    let b = small_batch(&dir, 8, "");
+    let out = dir.join("out");
+    paradyn(&["batch", &b, "--out", out.to_str().unwrap()]).ok();
+    let script = root().join(".ci/browser-test.sh");
+    let r = std::process::Command::new("bash")
+        .arg(&script)
+        .arg(&out)
+        .output()
+        .expect("run .ci/browser-test.sh");
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    eprint!("{stderr}");
+    assert!(r.status.success(), "browser test failed:\n{stdout}\n{stderr}");
+}

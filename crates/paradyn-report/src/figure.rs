@@ -165,7 +165,15 @@ fn draw(fig: &Figure, root: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> {
         .iter()
         .flat_map(|s| s.points.iter().map(|p| p.1))
         .chain(fig.y_rules.iter().map(|r| r.at));
-    let (x0, x1) = range(xs, false);
+    let (x0, mut x1) = range(xs, false);
+    // Room on the right for the labels of markers.
+    if fig
+        .series
+        .iter()
+        .any(|s| s.style == Style::Markers && !s.point_labels.is_empty())
+    {
+        x1 += (x1 - x0) * 0.1;
+    }
     let (y0, y1) = range(ys, fig.y_from_zero);
     let mut chart = ChartBuilder::on(root)
         .caption(&fig.title, ("sans-serif", 20))

@@ -323,7 +323,7 @@ fn markdown(
 
 const CSS: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
 h1{font-size:1.7em}h2{margin-top:2em;border-bottom:1px solid #ccc}\
-table{border-collapse:collapse;font-size:.85em;margin:.5em 0}th,td{border:1px solid #ccc;padding:2px 6px}th{background:#f3f3f3}\
+.table{overflow-x:auto}table{border-collapse:collapse;font-size:.85em;margin:.5em 0}th,td{border:1px solid #ccc;padding:2px 6px}th{background:#f3f3f3}\
 td.n{text-align:right;font-variant-numeric:tabular-nums}.caption{margin-bottom:0}.note{font-size:.85em;color:#555}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:.85em;color:#555}\
 .failed{background:#fee;border:1px solid #c33;padding:.5em}.method{font-size:.9em;color:#333;background:#f8f8f8;padding:.5em}";

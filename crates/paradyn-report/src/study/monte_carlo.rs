@@ -655,7 +655,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
                             }
                         }
                     }
-                    why.sort_by(|a, b| b.1.cmp(&a.1));
+                    why.sort_by_key(|w| std::cmp::Reverse(w.1));
                     format!(
                         "No release height up to {} m meets the limits with probability {}: {} of {} samples break a limit even at {} m ({}).",
                         mh.to,
@@ -704,7 +704,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
             "probability": mh.probability,
             "confidence": mh.confidence,
             "estimate_m": finite_or_null(q_est),
-            "upper_bound_m": bound.and_then(|b| finite_or_null(b)),
+            "upper_bound_m": bound.and_then(finite_or_null),
             "rank": rank,
             "samples_without_feasible_height": none,
             "nominal_m": nominal.as_ref().ok(),

@@ -15,6 +15,9 @@ use crate::table::{fmt_num, Cell, Table};
 /// in the caption).
 const MAX_CURVES: usize = 8;
 
+/// Named values of one metric of a flight (one per curve).
+type Metric<'a> = dyn Fn(&paradyn_sim::Summary) -> Vec<(String, Option<f64>)> + 'a;
+
 struct Point {
     values: Vec<f64>,
     outcome: std::result::Result<(paradyn_sim::Summary, paradyn_design::Evaluation), String>,
@@ -188,11 +191,7 @@ fn figures(st: &Study, n: &str, spec: &SweepSpec, points: &[Point], chutes: &[St
         String::new()
     };
     let mut figs = Vec::new();
-    let mut metric = |fname: &str,
-                      title: &str,
-                      yl: &str,
-                      f: &dyn Fn(&paradyn_sim::Summary) -> Vec<(String, Option<f64>)>,
-                      rules: Vec<Rule>| {
+    let mut metric = |fname: &str, title: &str, yl: &str, f: &Metric<'_>, rules: Vec<Rule>| {
         let mut fig = Figure::new(format!("{n}-{fname}"), title, &xl, yl);
         let mut color = 0;
         for gi in &shown {
