@@ -11,19 +11,37 @@ fn standard() -> Value {
 #[test]
 fn standard_case_text() {
     let r = paradyn(&["simulate", "configs/sirac.json"]).ok();
-    for needle in ["release", "timer1", "rocket", "pilot", "drag", "Impact", "load factor", "V_t"] {
+    for needle in [
+        "release",
+        "timer1",
+        "rocket",
+        "pilot",
+        "drag",
+        "Impact",
+        "load factor",
+        "V_t",
+    ] {
         assert!(r.stdout.contains(needle), "missing {needle:?} in\n{}", r.stdout);
     }
 }
 
 #[test]
 fn standard_case_json_has_the_documented_fields() {
-    let j = paradyn(&["simulate", "configs/sirac.json", "--format", "json"]).ok().json();
+    let j = paradyn(&["simulate", "configs/sirac.json", "--format", "json"])
+        .ok()
+        .json();
     for k in ["time", "velocity", "vertical_velocity", "range"] {
         assert!(j["impact"][k].is_f64(), "impact.{k}");
     }
     for p in j["parachutes"].as_array().unwrap() {
-        for k in ["name", "fill_start_time", "fill_start_velocity", "fill_time", "peak_load", "peak_load_time"] {
+        for k in [
+            "name",
+            "fill_start_time",
+            "fill_start_velocity",
+            "fill_time",
+            "peak_load",
+            "peak_load_time",
+        ] {
             assert!(!p[k].is_null(), "parachutes[].{k}");
         }
     }
@@ -35,7 +53,9 @@ fn standard_case_json_has_the_documented_fields() {
     }
     assert_eq!(j["stages"].as_array().unwrap().len(), 3);
     assert!(j["stages"][2]["terminal_velocity"].is_f64() && j["stages"][2]["start_time"].is_f64());
-    assert!(j["solver"]["steps"].as_u64().unwrap() > 10 && j["solver"]["rhs_evaluations"].as_u64().unwrap() > 60);
+    assert!(
+        j["solver"]["steps"].as_u64().unwrap() > 10 && j["solver"]["rhs_evaluations"].as_u64().unwrap() > 60
+    );
     // Release altitude 1500 ft = 457.2 m, events at 0, 9, 12 s (the paper's timers).
     assert!((j["events"][0]["altitude"].as_f64().unwrap() - 457.2).abs() < 1e-9);
     assert_eq!(j["events"][2]["time"].as_f64(), Some(12.0));
@@ -45,23 +65,56 @@ fn standard_case_json_has_the_documented_fields() {
 fn out_writes_summary_and_trajectory() {
     let dir = scratch("sim-out");
     let out = dir.join("run");
-    let r = paradyn(&["simulate", "configs/sirac.json", "--out", out.to_str().unwrap(), "--format", "json"]).ok();
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let r = paradyn(&[
+        "simulate",
+        "configs/sirac.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "json",
+    ])
+    .ok();
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary, r.json(), "summary.json is the object printed on stdout");
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
     let header = lines.next().unwrap();
-    for col in ["time_s", "x_m", "h_m", "vx_m_s", "vh_m_s", "speed_m_s", "angle_deg", "density_kg_m3", "mass_kg",
-        "drag_area_m2", "added_mass_kg", "load_pilot_N", "load_drag_N", "load_factor_g", "stage"] {
-        assert!(header.split(',').any(|h| h == col), "missing column {col} in {header}");
+    for col in [
+        "time_s",
+        "x_m",
+        "h_m",
+        "vx_m_s",
+        "vh_m_s",
+        "speed_m_s",
+        "angle_deg",
+        "density_kg_m3",
+        "mass_kg",
+        "drag_area_m2",
+        "added_mass_kg",
+        "load_pilot_N",
+        "load_drag_N",
+        "load_factor_g",
+        "stage",
+    ] {
+        assert!(
+            header.split(',').any(|h| h == col),
+            "missing column {col} in {header}"
+        );
     }
     let rows: Vec<&str> = lines.collect();
     // 0.05 s output interval over ~22.7 s plus event rows.
     assert!(rows.len() > 450, "{} rows", rows.len());
-    assert!(rows.iter().any(|r| r.ends_with(",rocket")), "an event row for the rocket");
+    assert!(
+        rows.iter().any(|r| r.ends_with(",rocket")),
+        "an event row for the rocket"
+    );
     assert!(rows.last().unwrap().ends_with(",impact"));
     // No staging directory left behind.
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(leftovers.len(), 1, "{leftovers:?}");
 }
 
@@ -86,19 +139,33 @@ fn failed_flight_exits_1_and_writes_nothing() {
     assert_eq!(r.code, 1, "{}", r.stderr);
     assert!(r.stderr.contains("time limit of 5 s"), "{}", r.stderr);
     assert!(!out.exists());
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "only the config remains");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        1,
+        "only the config remains"
+    );
 }
 
 #[test]
 fn set_and_altitude_override_by_path() {
-    let base = paradyn(&["simulate", "configs/sirac.json", "--format", "json"]).ok().json();
+    let base = paradyn(&["simulate", "configs/sirac.json", "--format", "json"])
+        .ok()
+        .json();
     let r = paradyn(&[
-        "simulate", "configs/sirac.json", "--format", "json",
-        "--set", "parachutes.drag.area=50 m2",
-        "--set", "sequence.rocket.trigger.delay=2 s",
-        "--set", "sequence.timer1.trigger.time=8 s",
-        "--set", "store.mass=72 kg",
-        "--altitude", "400 m",
+        "simulate",
+        "configs/sirac.json",
+        "--format",
+        "json",
+        "--set",
+        "parachutes.drag.area=50 m2",
+        "--set",
+        "sequence.rocket.trigger.delay=2 s",
+        "--set",
+        "sequence.timer1.trigger.time=8 s",
+        "--set",
+        "store.mass=72 kg",
+        "--altitude",
+        "400 m",
     ])
     .ok()
     .json();
@@ -119,9 +186,18 @@ fn set_and_altitude_override_by_path() {
     let e = paradyn(&["simulate", &cfg, "--format", "json"]).ok().json();
     assert_eq!(e["impact"], r["impact"]);
     // A bad path is a usage error naming the path.
-    let bad = paradyn(&["simulate", "configs/sirac.json", "--set", "parachutes.main.area=50 m2"]);
+    let bad = paradyn(&[
+        "simulate",
+        "configs/sirac.json",
+        "--set",
+        "parachutes.main.area=50 m2",
+    ]);
     assert_eq!(bad.code, 2);
-    assert!(bad.stderr.contains("main") && bad.stderr.contains("pilot, drag"), "{}", bad.stderr);
+    assert!(
+        bad.stderr.contains("main") && bad.stderr.contains("pilot, drag"),
+        "{}",
+        bad.stderr
+    );
 }
 
 /// One class of broken scenario: how to break it and what the message must name.
@@ -139,41 +215,157 @@ fn edit(f: impl FnOnce(&mut Value)) -> String {
 
 fn broken_cases() -> Vec<Broken> {
     let std_text = std::fs::read_to_string(root().join("configs/sirac.json")).unwrap();
-    let b = |what, text, must_contain| Broken { what, text, must_contain };
+    let b = |what, text, must_contain| Broken {
+        what,
+        text,
+        must_contain,
+    };
     vec![
-        b("malformed JSON", std_text.replacen("\"store\":", "\"store\" ", 1), &["line 5", "column"]),
-        b("truncated JSON", std_text[..300].to_string(), &["line", "column", "EOF"]),
-        b("unknown field", edit(|v| v["store"]["colour"] = json!("red")), &["store.colour", "unknown field"]),
-        b("unknown unit", edit(|v| v["release"]["altitude"] = json!("1500 furlong")), &["release.altitude", "furlong"]),
-        b("wrong dimension", edit(|v| v["store"]["mass"] = json!("70 m")), &["store.mass", "mass"]),
-        b("bare angle", edit(|v| v["release"]["angle"] = json!(0)), &["release.angle", "deg"]),
-        b("NaN", edit(|v| v["store"]["area"] = json!("NaN m2")), &["store.area", "finite"]),
-        b("infinite", edit(|v| v["store"]["area"] = json!("1e999 m2")), &["store.area", "finite"]),
-        b("zero mass", edit(|v| v["store"]["mass"] = json!("0 kg")), &["store.mass", "positive"]),
-        b("negative area", edit(|v| v["parachutes"][1]["area"] = json!(-2)), &["parachutes[1].area", "positive"]),
-        b("zero cd", edit(|v| v["parachutes"][0]["cd"] = json!(0)), &["parachutes[0].cd", "positive"]),
-        b("zero C", edit(|v| v["parachutes"][1]["filling"]["c"] = json!(0)), &["parachutes[1].filling.c", "positive"]),
-        b("b < 1", edit(|v| v["parachutes"][1]["filling"]["b"] = json!(0.5)), &["parachutes[1].filling.b", "at least 1"]),
-        b("release height 0", edit(|v| v["release"]["altitude"] = json!("0 m")), &["release.altitude", "positive"]),
-        b("negative release height", edit(|v| v["release"]["altitude"] = json!("-10 m")), &["release.altitude"]),
-        b("duplicate event", edit(|v| v["sequence"][2]["name"] = json!("timer1")), &["sequence[2].name", "duplicate"]),
-        b("duplicate parachute", edit(|v| v["parachutes"][1]["name"] = json!("pilot")), &["parachutes[1].name", "duplicate"]),
-        b("after a missing event", edit(|v| v["sequence"][2]["trigger"]["after"] = json!("timer9")), &["sequence[2].trigger.after", "timer9"]),
-        b("cycle of after", edit(|v| {
-            v["sequence"][1]["trigger"] = json!({"after": "rocket", "delay": "1 s"});
-        }), &["cycle"]),
-        b("deploy unknown parachute", edit(|v| v["sequence"][2]["actions"][0]["deploy"] = json!("main")), &["sequence[2].actions[0].deploy", "unknown parachute"]),
-        b("deploy already deployed", edit(|v| v["sequence"][2]["actions"][0]["deploy"] = json!("pilot")), &["sequence[2].actions[0].deploy", "already deployed"]),
-        b("release not attached", edit(|v| {
-            v["sequence"][2]["actions"].as_array_mut().unwrap().push(json!({"release": "pilot"}));
-        }), &["sequence[2].actions[2].release", "not attached"]),
-        b("deploy after release", edit(|v| {
-            v["sequence"][0]["actions"] = json!([]);
-            v["sequence"][2]["actions"].as_array_mut().unwrap().push(json!({"deploy": "pilot"}));
-        }), &["deploy", "not attached"]),
-        b("two triggers", edit(|v| v["sequence"][1]["trigger"]["height_below"] = json!("100 m")), &["sequence[1].trigger", "exactly one"]),
-        b("missing section", edit(|v| { v.as_object_mut().unwrap().remove("store"); }), &["store"]),
-        b("unknown atmosphere", edit(|v| v["atmosphere"]["model"] = json!("mars")), &["atmosphere.model", "mars"]),
+        b(
+            "malformed JSON",
+            std_text.replacen("\"store\":", "\"store\" ", 1),
+            &["line 5", "column"],
+        ),
+        b(
+            "truncated JSON",
+            std_text[..300].to_string(),
+            &["line", "column", "EOF"],
+        ),
+        b(
+            "unknown field",
+            edit(|v| v["store"]["colour"] = json!("red")),
+            &["store.colour", "unknown field"],
+        ),
+        b(
+            "unknown unit",
+            edit(|v| v["release"]["altitude"] = json!("1500 furlong")),
+            &["release.altitude", "furlong"],
+        ),
+        b(
+            "wrong dimension",
+            edit(|v| v["store"]["mass"] = json!("70 m")),
+            &["store.mass", "mass"],
+        ),
+        b(
+            "bare angle",
+            edit(|v| v["release"]["angle"] = json!(0)),
+            &["release.angle", "deg"],
+        ),
+        b(
+            "NaN",
+            edit(|v| v["store"]["area"] = json!("NaN m2")),
+            &["store.area", "finite"],
+        ),
+        b(
+            "infinite",
+            edit(|v| v["store"]["area"] = json!("1e999 m2")),
+            &["store.area", "finite"],
+        ),
+        b(
+            "zero mass",
+            edit(|v| v["store"]["mass"] = json!("0 kg")),
+            &["store.mass", "positive"],
+        ),
+        b(
+            "negative area",
+            edit(|v| v["parachutes"][1]["area"] = json!(-2)),
+            &["parachutes[1].area", "positive"],
+        ),
+        b(
+            "zero cd",
+            edit(|v| v["parachutes"][0]["cd"] = json!(0)),
+            &["parachutes[0].cd", "positive"],
+        ),
+        b(
+            "zero C",
+            edit(|v| v["parachutes"][1]["filling"]["c"] = json!(0)),
+            &["parachutes[1].filling.c", "positive"],
+        ),
+        b(
+            "b < 1",
+            edit(|v| v["parachutes"][1]["filling"]["b"] = json!(0.5)),
+            &["parachutes[1].filling.b", "at least 1"],
+        ),
+        b(
+            "release height 0",
+            edit(|v| v["release"]["altitude"] = json!("0 m")),
+            &["release.altitude", "positive"],
+        ),
+        b(
+            "negative release height",
+            edit(|v| v["release"]["altitude"] = json!("-10 m")),
+            &["release.altitude"],
+        ),
+        b(
+            "duplicate event",
+            edit(|v| v["sequence"][2]["name"] = json!("timer1")),
+            &["sequence[2].name", "duplicate"],
+        ),
+        b(
+            "duplicate parachute",
+            edit(|v| v["parachutes"][1]["name"] = json!("pilot")),
+            &["parachutes[1].name", "duplicate"],
+        ),
+        b(
+            "after a missing event",
+            edit(|v| v["sequence"][2]["trigger"]["after"] = json!("timer9")),
+            &["sequence[2].trigger.after", "timer9"],
+        ),
+        b(
+            "cycle of after",
+            edit(|v| {
+                v["sequence"][1]["trigger"] = json!({"after": "rocket", "delay": "1 s"});
+            }),
+            &["cycle"],
+        ),
+        b(
+            "deploy unknown parachute",
+            edit(|v| v["sequence"][2]["actions"][0]["deploy"] = json!("main")),
+            &["sequence[2].actions[0].deploy", "unknown parachute"],
+        ),
+        b(
+            "deploy already deployed",
+            edit(|v| v["sequence"][2]["actions"][0]["deploy"] = json!("pilot")),
+            &["sequence[2].actions[0].deploy", "already deployed"],
+        ),
+        b(
+            "release not attached",
+            edit(|v| {
+                v["sequence"][2]["actions"]
+                    .as_array_mut()
+                    .unwrap()
+                    .push(json!({"release": "pilot"}));
+            }),
+            &["sequence[2].actions[2].release", "not attached"],
+        ),
+        b(
+            "deploy after release",
+            edit(|v| {
+                v["sequence"][0]["actions"] = json!([]);
+                v["sequence"][2]["actions"]
+                    .as_array_mut()
+                    .unwrap()
+                    .push(json!({"deploy": "pilot"}));
+            }),
+            &["deploy", "not attached"],
+        ),
+        b(
+            "two triggers",
+            edit(|v| v["sequence"][1]["trigger"]["height_below"] = json!("100 m")),
+            &["sequence[1].trigger", "exactly one"],
+        ),
+        b(
+            "missing section",
+            edit(|v| {
+                v.as_object_mut().unwrap().remove("store");
+            }),
+            &["store"],
+        ),
+        b(
+            "unknown atmosphere",
+            edit(|v| v["atmosphere"]["model"] = json!("mars")),
+            &["atmosphere.model", "mars"],
+        ),
     ]
 }
 
@@ -187,11 +379,27 @@ fn every_bad_input_class_exits_2_with_file_and_path() {
         let r = paradyn(&["simulate", &path, "--out", out.to_str().unwrap()]);
         assert_eq!(r.code, 2, "{}: exit {} stderr {}", case.what, r.code, r.stderr);
         assert!(!r.stderr.contains("panicked"), "{}: {}", case.what, r.stderr);
-        assert!(r.stderr.contains(&name), "{}: message must name the file: {}", case.what, r.stderr);
+        assert!(
+            r.stderr.contains(&name),
+            "{}: message must name the file: {}",
+            case.what,
+            r.stderr
+        );
         for needle in case.must_contain {
-            assert!(r.stderr.contains(needle), "{}: message must contain {needle:?}: {}", case.what, r.stderr);
+            assert!(
+                r.stderr.contains(needle),
+                "{}: message must contain {needle:?}: {}",
+                case.what,
+                r.stderr
+            );
         }
-        assert_eq!(r.stderr.trim().lines().count(), 1, "{}: one message: {}", case.what, r.stderr);
+        assert_eq!(
+            r.stderr.trim().lines().count(),
+            1,
+            "{}: one message: {}",
+            case.what,
+            r.stderr
+        );
         assert!(r.stdout.is_empty(), "{}: no output", case.what);
         assert!(!out.exists(), "{}: no partial output", case.what);
     }
@@ -223,15 +431,26 @@ fn reference_cases_agree_with_the_independent_implementation() {
         let case = entry.unwrap().path();
         let reference = root().join("tools/reference/out").join(case.file_name().unwrap());
         let want: Value = serde_json::from_str(&std::fs::read_to_string(&reference).unwrap()).unwrap();
-        let got = paradyn(&["simulate", case.to_str().unwrap(), "--format", "json"]).ok().json();
+        let got = paradyn(&["simulate", case.to_str().unwrap(), "--format", "json"])
+            .ok()
+            .json();
         let close = |a: &Value, b: &Value, tol: f64, what: &str| {
             let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            assert!((a - b).abs() <= tol * b.abs().max(1e-9), "{}: {what} {a} vs reference {b}", case.display());
+            assert!(
+                (a - b).abs() <= tol * b.abs().max(1e-9),
+                "{}: {what} {a} vs reference {b}",
+                case.display()
+            );
         };
         for k in ["time", "velocity", "range"] {
             close(&got["impact"][k], &want["impact"][k], 1e-5, k);
         }
-        for (g, w) in got["parachutes"].as_array().unwrap().iter().zip(want["parachutes"].as_array().unwrap()) {
+        for (g, w) in got["parachutes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(want["parachutes"].as_array().unwrap())
+        {
             if w["fill_start_time"].is_null() {
                 assert!(g["fill_start_time"].is_null());
                 continue;
@@ -241,7 +460,12 @@ fn reference_cases_agree_with_the_independent_implementation() {
             }
             close(&g["peak_load"], &w["peak_load"], 2e-3, "peak_load");
         }
-        for (g, w) in got["events"].as_array().unwrap().iter().zip(want["events"].as_array().unwrap()) {
+        for (g, w) in got["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(want["events"].as_array().unwrap())
+        {
             if !w["time"].is_null() {
                 close(&g["time"], &w["time"], 1e-5, "event time");
             }
@@ -249,4 +473,33 @@ fn reference_cases_agree_with_the_independent_implementation() {
         n += 1;
     }
     assert!(n >= 9, "{n} reference cases");
+}
+
+#[test]
+fn wind_scale_is_a_model_parameter_for_set() {
+    // tools/reference/cases/wind_profile.json is the standard drop plus a wind table; scaling
+    // the wind to zero must give the calm standard flight back.
+    let calm = paradyn(&["simulate", "configs/sirac.json", "--format", "json"])
+        .ok()
+        .json();
+    let case = root().join("tools/reference/cases/wind_profile.json");
+    let case = case.to_str().unwrap();
+    let windy = paradyn(&["simulate", case, "--format", "json"]).ok().json();
+    let zero = paradyn(&["simulate", case, "--format", "json", "--set", "wind.scale=0"])
+        .ok()
+        .json();
+    let range = |j: &Value| j["impact"]["range"].as_f64().unwrap();
+    assert!(
+        (range(&windy) - range(&calm)).abs() > 10.0,
+        "the wind moves the landing point"
+    );
+    assert!(
+        (range(&zero) - range(&calm)).abs() < 1e-6 * range(&calm),
+        "{} vs {}",
+        range(&zero),
+        range(&calm)
+    );
+    let bad = paradyn(&["simulate", case, "--set", "wind.scale=2 m"]);
+    assert_eq!(bad.code, 2, "{}", bad.stderr);
+    assert!(bad.stderr.contains("wind.scale"), "{}", bad.stderr);
 }

@@ -342,16 +342,12 @@ pub fn overrides(v: &Option<Value>, path: &str) -> Result<Vec<(String, Value)>> 
     }
 }
 
-/// The path of the wind profile's scale factor. It is a model parameter, not a field of the
-/// scenario: once a scenario has a wind table, `paths::resolve` reads `wind.scale` as an
-/// element of that array and fails, so it is handled here (on the model) instead.
-pub const WIND_SCALE: &str = "wind.scale";
-
-/// Apply overrides to the JSON; `wind.scale` ones are returned to be set on the model.
+/// Apply overrides to the JSON; those naming a model parameter (`wind.scale`,
+/// [`paths::MODEL_PARAMETERS`]) are returned, to be set on the model once it is built.
 fn apply(doc: &mut Value, ovr: &[(String, Value)], where_: &str) -> Result<Vec<(String, Value)>> {
     let mut later = Vec::new();
     for (p, v) in ovr {
-        if p.trim() == WIND_SCALE {
+        if paths::is_model_parameter(p) {
             later.push((p.clone(), v.clone()));
             continue;
         }
@@ -361,22 +357,17 @@ fn apply(doc: &mut Value, ovr: &[(String, Value)], where_: &str) -> Result<Vec<(
     Ok(later)
 }
 
-/// Set the model-level overrides returned by [`apply`].
-fn apply_model(model: &mut Model, later: &[(String, Value)], where_: &str) -> Result<()> {
+/// Set the model-parameter overrides returned by [`apply`].
+fn apply_model(model: &mut Model, doc: &Value, later: &[(String, Value)], where_: &str) -> Result<()> {
     for (p, v) in later {
-        let at = format!("{where_} {p:?}");
-        let x = quantity(v, Dimension::Dimensionless, &at)?;
         model
-            .set(Param::WindScale, x)
-            .map_err(|e| Error::invalid(&at, e.to_string()))?;
+            .set_override(doc, p, v)
+            .map_err(|e| Error::invalid(format!("{where_} {p:?}"), e.to_string()))?;
     }
     Ok(())
 }
 
 fn param(model: &Model, doc: &Value, path: &str, field: &str) -> Result<Param> {
-    if path.trim() == WIND_SCALE {
-        return Ok(Param::WindScale);
-    }
     model
         .param(doc, path)
         .map_err(|e| Error::invalid(field, e.to_string()))
@@ -413,7 +404,7 @@ impl Batch {
             },
             source: e,
         })?;
-        apply_model(&mut base_model, &base_later, "set")?;
+        apply_model(&mut base_model, &doc, &base_later, "set")?;
         let (limits, design_section, limits_source) =
             resolve_limits(file.limits.as_ref(), &doc, &base_model)?;
         if file.studies.is_empty() {
@@ -537,8 +528,8 @@ fn resolve_study(
         context: format!("{at}.set"),
         source: e,
     })?;
-    apply_model(&mut model, base_later, "set")?;
-    apply_model(&mut model, &later, &format!("{at}.set"))?;
+    apply_model(&mut model, &doc, base_later, "set")?;
+    apply_model(&mut model, &doc, &later, &format!("{at}.set"))?;
     // A study's own limits replace the batch's (same format); removed before the kind's fields are read.
     let mut body = raw.clone();
     let limits = match body.as_object_mut().and_then(|o| o.remove("limits")) {

@@ -511,6 +511,11 @@ impl Model {
     /// The parameter a dotted path names (`parachutes.drag.area`, `sequence.rocket.trigger.delay`).
     /// `doc` is the scenario's JSON, used to find names; it is the same walk as `--set`.
     pub fn param(&self, doc: &Value, path: &str) -> Result<Param> {
+        // `wind.scale` is a parameter of the model, not a field of the file (`wind` is the
+        // table itself), so it is named before the path is walked through the document.
+        if paths::is_model_parameter(path) {
+            return Ok(Param::WindScale);
+        }
         let keys = paths::resolve(doc, path)?;
         fn f(k: &Key) -> Option<&str> {
             match k {
@@ -605,6 +610,14 @@ impl Model {
             )),
             _ => Ok(p),
         }
+    }
+
+    /// Apply one `PATH=VALUE` override of a model parameter ([`paths::MODEL_PARAMETERS`]):
+    /// the value is read with the parameter's dimension and set (re-validated).
+    pub fn set_override(&mut self, doc: &Value, path: &str, value: &Value) -> Result<()> {
+        let p = self.param(doc, path)?;
+        let v = q(value, p.dimension(), path)?;
+        self.set(p, v)
     }
 
     /// Current value of a parameter (SI).

@@ -342,7 +342,10 @@ mod tests {
         assert!(close(parse_str("5 mm", Length).unwrap(), 0.005));
         assert!(close(parse_str("2.26 m²", Area).unwrap(), 2.26));
         assert!(close(parse_str("1.1 kg/m³", Density).unwrap(), 1.1));
-        assert!(close(parse_str("30°", Angle).unwrap(), std::f64::consts::PI / 6.0));
+        assert!(close(
+            parse_str("30°", Angle).unwrap(),
+            std::f64::consts::PI / 6.0
+        ));
     }
 
     #[test]

@@ -28,17 +28,27 @@ pub fn load(path: &Path, overrides: &[String]) -> Result<LoadedScenario> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::input(format!("{}: cannot read the scenario: {e}", path.display())))?;
     let mut doc = scenario::parse_json(&text).map_err(|e| in_file(path, e))?;
+    let mut on_model = Vec::new();
     for spec in overrides {
         let (p, v) = paths::parse_override(spec).map_err(|e| CliError::input(format!("--set: {e}")))?;
+        if paths::is_model_parameter(&p) {
+            on_model.push((spec, p, v));
+            continue;
+        }
         paths::set(&mut doc, &p, v).map_err(|e| CliError::input(format!("--set {spec:?}: {e}")))?;
     }
-    let model = Model::from_value(&doc).map_err(|e| {
+    let mut model = Model::from_value(&doc).map_err(|e| {
         if overrides.is_empty() {
             in_file(path, e)
         } else {
             CliError::input(format!("{} (with --set overrides): {e}", path.display()))
         }
     })?;
+    for (spec, p, v) in on_model {
+        model
+            .set_override(&doc, &p, &v)
+            .map_err(|e| CliError::input(format!("--set {spec:?}: {e}")))?;
+    }
     Ok(LoadedScenario {
         path: path.to_path_buf(),
         doc,
