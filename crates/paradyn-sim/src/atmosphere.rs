@@ -177,20 +177,27 @@ const TABLE_Z0: f64 = -1000.0;
 const TABLE_DZ: f64 = 10.0;
 const TABLE_N: usize = ((Z_TOP - TABLE_Z0) / TABLE_DZ) as usize + 1;
 
-/// `(p, dp/dz)` at the table's knots, computed once from the closed form.
-fn pressure_table() -> &'static [(f64, f64)] {
-    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+/// Per 10 m interval, the cubic `p(u) = c0 + u (c1 + u (c2 + u c3))`, `u ∈ [0, 1)`, that
+/// interpolates the exact pressure and its slope at both ends (cubic Hermite), computed once
+/// from the closed form.
+fn pressure_table() -> &'static [[f64; 4]] {
+    static TABLE: std::sync::OnceLock<Vec<[f64; 4]>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
-        (0..TABLE_N)
+        let knot = |i: usize| {
+            let z = TABLE_Z0 + TABLE_DZ * i as f64;
+            let p = standard_pressure_exact(z);
+            let t_std = if z <= Z_TROPOPAUSE {
+                T0 - LAPSE * z
+            } else {
+                T0 - LAPSE * Z_TROPOPAUSE
+            };
+            // Slope per unit of u (one interval): dp/dz · Δz, dp/dz = −g p/(R T_std).
+            (p, -G * p / (R_AIR * t_std) * TABLE_DZ)
+        };
+        (0..TABLE_N - 1)
             .map(|i| {
-                let z = TABLE_Z0 + TABLE_DZ * i as f64;
-                let p = standard_pressure_exact(z);
-                let t_std = if z <= Z_TROPOPAUSE {
-                    T0 - LAPSE * z
-                } else {
-                    T0 - LAPSE * Z_TROPOPAUSE
-                };
-                (p, -G * p / (R_AIR * t_std))
+                let ((p0, d0), (p1, d1)) = (knot(i), knot(i + 1));
+                [p0, d0, 3.0 * (p1 - p0) - 2.0 * d0 - d1, 2.0 * (p0 - p1) + d0 + d1]
             })
             .collect()
     })
@@ -199,24 +206,23 @@ fn pressure_table() -> &'static [(f64, f64)] {
 /// The standard pressure (Pa) at `z` m above sea level.
 ///
 /// The simulator's hot path: a cubic Hermite interpolation of exact values and slopes at
-/// 10 m knots (the tropopause is a knot, so each piece is smooth). Its relative error is
-/// below 1e-13 (tested against [`standard_pressure_exact`]): the same numbers as the closed
-/// form for every purpose here, at a fraction of the cost of `powf`.
+/// 10 m knots (the tropopause is a knot, so each piece is smooth), stored as polynomial
+/// coefficients. Its relative error is below 1e-13 (tested against
+/// [`standard_pressure_exact`]): the same numbers as the closed form for every purpose here,
+/// at a fraction of the cost of `powf`.
 #[inline]
 pub fn standard_pressure(z: f64) -> f64 {
     let s = (z - TABLE_Z0) * (1.0 / TABLE_DZ);
     if !(0.0..(TABLE_N - 1) as f64).contains(&s) {
         return standard_pressure_exact(z);
     }
-    let i = s as usize;
+    // In range, so the (saturating) conversion is exact truncation; i32 converts cheaply.
+    let i = s as i32 as usize;
     let u = s - i as f64;
-    let tab = pressure_table();
-    let (p0, d0) = tab[i];
-    let (p1, d1) = tab[i + 1];
-    let (d0, d1) = (d0 * TABLE_DZ, d1 * TABLE_DZ);
-    let u2 = u * u;
-    let u3 = u2 * u;
-    p0 * (2.0 * u3 - 3.0 * u2 + 1.0) + d0 * (u3 - 2.0 * u2 + u) + p1 * (-2.0 * u3 + 3.0 * u2) + d1 * (u3 - u2)
+    match pressure_table().get(i) {
+        Some(&[c0, c1, c2, c3]) => c0 + u * (c1 + u * (c2 + u * c3)),
+        None => standard_pressure_exact(z),
+    }
 }
 
 #[cfg(test)]

@@ -256,6 +256,8 @@ struct Sim<'a> {
     events: Vec<EventState>,
     impulses: Vec<ActiveImpulse>,
     stages: Vec<Stage>,
+    /// (parachute, deployed) of the attached canopies of each stage.
+    stage_parts: Vec<Vec<(usize, bool)>>,
     stats: ode::Stats,
     segments: usize,
     peak_n: Peak,
@@ -308,6 +310,7 @@ impl<'a> Sim<'a> {
             events,
             impulses: Vec::new(),
             stages: Vec::new(),
+            stage_parts: Vec::new(),
             stats: ode::Stats::default(),
             segments: 0,
             peak_n: Peak {
@@ -560,22 +563,21 @@ impl<'a> Sim<'a> {
     /// Start a new stage if the configuration changed now (merging changes at one instant).
     fn note_stage(&mut self) {
         let m = self.m;
+        // (parachute, deployed) of every attached canopy; the words are written at the end.
         let mut parts = Vec::new();
         let mut mass = m.store.mass;
         let mut cds = m.store.cd * m.store.area;
-        for (c, p) in self.chutes.iter().zip(&m.parachutes) {
+        for (i, (c, p)) in self.chutes.iter().zip(&m.parachutes).enumerate() {
             if !c.attached {
                 continue;
             }
             mass += p.mass;
-            if c.deploy_time.is_some() {
+            let deployed = c.deploy_time.is_some();
+            if deployed {
                 cds += p.full_drag_area();
-                parts.push(format!("{} (deployed)", p.name));
-            } else {
-                parts.push(format!("{} (packed)", p.name));
             }
+            parts.push((i, deployed));
         }
-        parts.push("store".into());
         let vt = |h: f64| {
             let rho = m.atmosphere.density(h).map(|d| d.0).unwrap_or(f64::NAN);
             (2.0 * mass * G / (rho * cds)).sqrt()
@@ -585,7 +587,7 @@ impl<'a> Sim<'a> {
             start_time: self.t,
             end_time: f64::NAN,
             start_altitude: self.y[1],
-            configuration: parts.join(" + "),
+            configuration: String::new(),
             mass,
             drag_area: cds,
             terminal_velocity: vt(0.0),
@@ -595,11 +597,33 @@ impl<'a> Sim<'a> {
             if last.start_time == self.t {
                 let index = last.index;
                 *last = Stage { index, ..stage };
+                if let Some(lp) = self.stage_parts.last_mut() {
+                    *lp = parts;
+                }
                 return;
             }
             last.end_time = self.t;
         }
         self.stages.push(stage);
+        self.stage_parts.push(parts);
+    }
+
+    /// "pilot (deployed) + drag (packed) + store" for each stage.
+    fn describe_stages(&mut self) {
+        for (st, parts) in self.stages.iter_mut().zip(&self.stage_parts) {
+            let mut words: Vec<String> = parts
+                .iter()
+                .map(|&(i, deployed)| {
+                    format!(
+                        "{} ({})",
+                        self.m.parachutes[i].name,
+                        if deployed { "deployed" } else { "packed" }
+                    )
+                })
+                .collect();
+            words.push("store".into());
+            st.configuration = words.join(" + ");
+        }
     }
 
     fn update_peaks(&mut self, t: f64, aux: &Aux, mass_now: f64) {
@@ -742,6 +766,7 @@ impl<'a> Sim<'a> {
     }
 
     /// Integrate one piece with a frozen configuration; return where and why it stopped.
+    /// `aux` comes in holding the full evaluation at the start of the piece.
     fn integrate_piece(
         &mut self,
         cfg: &Config,
@@ -770,8 +795,10 @@ impl<'a> Sim<'a> {
             .knots
             .iter()
             .map(|k| {
+                // Within 1 µm of a knot the store is on it (just stopped there): its side is
+                // the one it is moving to, so the knot is not found again.
                 let g = self.y[1] - k;
-                if g.abs() < 1e-9 {
+                if g.abs() < 1e-6 {
                     if self.y[3] < 0.0 {
                         -1.0
                     } else {
@@ -786,12 +813,10 @@ impl<'a> Sim<'a> {
         let nq = 1 + m.parachutes.len();
         let mut hist: Vec<[f64; 2]> = vec![[f64::NAN; 2]; nq];
         let sample = |aux: &Aux, q: usize| if q == 0 { aux.load_factor } else { aux.loads[q - 1] };
-        {
-            let mut dy = [0.0; 4];
-            rhs(cfg, env, self.t, &self.y, &mut dy, aux);
-            for (q, hq) in hist.iter_mut().enumerate() {
-                hq[1] = sample(aux, q);
-            }
+        // `aux` holds the full evaluation at the start of the piece (made by the caller;
+        // the integrator's light stages leave it alone).
+        for (q, hq) in hist.iter_mut().enumerate() {
+            hq[1] = sample(aux, q);
         }
         let mut prev_dense: Option<Dense<4>> = None;
         let mut end_samples = vec![0.0; nq];
@@ -841,8 +866,8 @@ impl<'a> Sim<'a> {
                 );
             }
             for (k, &hk) in self.knots.iter().enumerate() {
-                let g0 = if (y_old[1] - hk).abs() < 1e-9 {
-                    knot_side[k] * 1e-9
+                let g0 = if (y_old[1] - hk).abs() < 1e-6 {
+                    knot_side[k] * 1e-6
                 } else {
                     y_old[1] - hk
                 };
@@ -924,7 +949,9 @@ impl<'a> Sim<'a> {
                             |t| eval_q(t, &mut scratch),
                             pd.t0,
                             t_end,
-                            1e-9 * (t_end - pd.t0) + 1e-13 * t_end.abs(),
+                            // Near a smooth maximum the value's error is quadratic in
+                            // the abscissa's: 1e-7 of the interval leaves ~1e-14 relative.
+                            1e-7 * (t_end - pd.t0),
                             100,
                         );
                         if q == 0 {
@@ -1006,6 +1033,7 @@ impl<'a> Sim<'a> {
         if let Some(last) = self.stages.last_mut() {
             last.end_time = self.t;
         }
+        self.describe_stages();
         let y = self.y;
         let speed = (y[2] * y[2] + y[3] * y[3]).sqrt();
         let impact = Impact {

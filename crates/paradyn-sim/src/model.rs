@@ -120,9 +120,9 @@ impl Default for SolverConfig {
 }
 
 /// Default relative tolerance of the integrator.
-pub const DEFAULT_RTOL: f64 = 1e-8;
+pub const DEFAULT_RTOL: f64 = 1e-6;
 /// Default absolute tolerance of the integrator (m, m/s).
-pub const DEFAULT_ATOL: f64 = 1e-8;
+pub const DEFAULT_ATOL: f64 = 1e-6;
 
 /// The validated scenario.
 #[derive(Debug, Clone, PartialEq)]

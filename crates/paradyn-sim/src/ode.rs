@@ -142,8 +142,8 @@ pub struct Dopri5<const N: usize> {
     pub f: [f64; N],
     /// Proposed next step.
     h: f64,
-    /// `err_old^BETA` of the previous accepted step (PI control).
-    err_old_beta: f64,
+    /// `ln(err_old)` of the previous accepted step (PI control).
+    ln_err_old: f64,
     pub stats: Stats,
 }
 
@@ -159,7 +159,7 @@ impl<const N: usize> Dopri5<N> {
             y,
             f: [0.0; N],
             h: 0.0,
-            err_old_beta: 1e-4f64.powf(0.04),
+            ln_err_old: 1e-4f64.ln(),
             stats: Stats::default(),
         };
         s.restart(t, y, rhs, None)?;
@@ -189,7 +189,7 @@ impl<const N: usize> Dopri5<N> {
         if let Some(hint) = h_hint {
             self.h = self.h.min(hint);
         }
-        self.err_old_beta = 1e-4f64.powf(0.04);
+        self.ln_err_old = 1e-4f64.ln();
         Ok(())
     }
 
@@ -295,12 +295,14 @@ impl<const N: usize> Dopri5<N> {
             let _ = atol;
             let _ = rtol;
             if err <= 1.0 {
-                let mut fac = err.powf(EXPO) / self.err_old_beta;
+                // fac = err^EXPO / err_old^BETA, in logarithms: one ln and one exp per step.
+                let ln_err = err.max(1e-300).ln();
+                let mut fac = (EXPO * ln_err - BETA * self.ln_err_old).exp();
                 fac = (SAFETY / fac.max(1e-12)).clamp(FAC_MIN, FAC_MAX);
                 if reject {
                     fac = fac.min(1.0);
                 }
-                self.err_old_beta = err.max(1e-4).powf(BETA);
+                self.ln_err_old = ln_err.max(1e-4f64.ln());
                 let t0 = self.t;
                 let mut r = [[0.0; N]; 5];
                 for i in 0..N {

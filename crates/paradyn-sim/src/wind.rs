@@ -23,14 +23,22 @@ impl Wind {
 
     /// Speed `w(h)` (m/s) and slope `dw/dh` (1/s). At a table point the slope of the
     /// segment above is taken (the integrator stops there anyway).
+    ///
+    /// Below the ground (`h < 0`, never flown: only the integrator's trial stages of the
+    /// step that crosses the ground go there) the profile continues with its value and slope
+    /// at the ground, so a table point at 0 m puts no kink inside that step.
     #[inline]
     pub fn at(&self, h: f64) -> (f64, f64) {
+        if h < 0.0 {
+            let (w0, s0) = self.at(0.0);
+            return (w0 + s0 * h, s0);
+        }
         let p = &self.points;
         match p.len() {
             0 => (0.0, 0.0),
             1 => (self.scale * p[0].1, 0.0),
             n => {
-                if h <= p[0].0 {
+                if h < p[0].0 {
                     return (self.scale * p[0].1, 0.0);
                 }
                 if h >= p[n - 1].0 {
@@ -83,11 +91,17 @@ mod tests {
     #[test]
     fn interpolation_and_ends() {
         let w = Wind::new(vec![(0.0, 2.0), (300.0, 8.0), (1000.0, 8.0)], 1.0);
-        assert_eq!(w.at(-5.0), (2.0, 0.0));
+        // Below ground: continued with the slope at the ground (0.02 /s here).
+        assert_eq!(w.at(0.0), (2.0, 0.02));
+        assert_eq!(w.at(-5.0), (2.0 - 0.1, 0.02));
         assert_eq!(w.at(150.0), (5.0, 0.02));
         assert_eq!(w.at(600.0), (8.0, 0.0));
         assert_eq!(w.at(5000.0), (8.0, 0.0));
         let w2 = Wind::new(w.points.clone(), 0.5);
         assert_eq!(w2.at(150.0), (2.5, 0.01));
+        // A table above the ground is constant below its first point.
+        let w3 = Wind::new(vec![(50.0, 4.0), (300.0, 8.0)], 1.0);
+        assert_eq!(w3.at(10.0), (4.0, 0.0));
+        assert_eq!(w3.at(-1.0), (4.0, 0.0));
     }
 }

@@ -247,3 +247,29 @@ fn standard_case_matches_the_paper_narrative() {
     assert_eq!(s.parachutes[0].release_time, Some(9.0));
     assert!(s.parachutes[0].peak_load_time.unwrap() < 9.0);
 }
+
+#[test]
+fn wind_table_at_ground_level_keeps_loose_tolerances_accurate() {
+    // Regression: a wind table whose first point is at 0 m used to put a kink (dw/dh → 0)
+    // inside the step that crosses the ground; the impact speed then carried an error ten
+    // times the tolerance. Loose and tight tolerances must agree to the loose one's order.
+    let mut v: Value = serde_json::from_str(include_str!("../../../configs/sirac.json")).unwrap();
+    v["wind"] = json!([{"height": "0 m", "speed": "2 m/s"}, {"height": "200 m", "speed": "5 m/s"},
+                       {"height": "400 m", "speed": "10 m/s"}]);
+    let run = |tol: f64| {
+        let mut w = v.clone();
+        w["solver"] = json!({"rtol": tol, "atol": tol});
+        fly_summary(&Model::from_value(&w).unwrap()).unwrap()
+    };
+    let exact = run(1e-12);
+    for tol in [1e-6, 1e-7] {
+        let s = run(tol);
+        assert!(
+            rel(s.impact.velocity, exact.impact.velocity) < tol,
+            "tol {tol}: {} vs {}",
+            s.impact.velocity,
+            exact.impact.velocity
+        );
+        assert!(rel(s.impact.time, exact.impact.time) < tol);
+    }
+}

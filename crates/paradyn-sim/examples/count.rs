@@ -1,0 +1,14 @@
+fn main() {
+    let mut v: serde_json::Value = serde_json::from_str(include_str!("../../../configs/sirac.json")).unwrap();
+    let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);
+    if let Some(tol) = std::env::args().nth(2).and_then(|s| s.parse::<f64>().ok()) {
+        v["solver"] = serde_json::json!({"rtol": tol, "atol": tol});
+    }
+    let m = paradyn_sim::Model::from_value(&v).unwrap();
+    let mut acc = 0.0;
+    let t = std::time::Instant::now();
+    for _ in 0..n {
+        acc += paradyn_sim::fly_summary(&m).unwrap().impact.time;
+    }
+    println!("{acc} {:.2} us/flight", t.elapsed().as_secs_f64() * 1e6 / n as f64);
+}
