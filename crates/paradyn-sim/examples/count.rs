@@ -1,14 +1,25 @@
+//! Fly the standard case N times and print the time per flight (for profiling, e.g.
+//! `valgrind --tool=callgrind target/release/examples/count 50`).
+//! Usage: `cargo run --release -p paradyn-sim --example count -- [N] [TOLERANCE]`.
 fn main() {
-    let mut v: serde_json::Value = serde_json::from_str(include_str!("../../../configs/sirac.json")).unwrap();
-    let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let mut v: serde_json::Value =
+        serde_json::from_str(include_str!("../../../configs/sirac.json")).expect("standard config is JSON");
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100);
     if let Some(tol) = std::env::args().nth(2).and_then(|s| s.parse::<f64>().ok()) {
         v["solver"] = serde_json::json!({"rtol": tol, "atol": tol});
     }
-    let m = paradyn_sim::Model::from_value(&v).unwrap();
+    let m = paradyn_sim::Model::from_value(&v).expect("standard config is valid");
     let mut acc = 0.0;
     let t = std::time::Instant::now();
     for _ in 0..n {
-        acc += paradyn_sim::fly_summary(&m).unwrap().impact.time;
+        acc += paradyn_sim::fly_summary(&m).expect("flight lands").impact.time;
     }
-    println!("{acc} {:.2} us/flight", t.elapsed().as_secs_f64() * 1e6 / n as f64);
+    println!(
+        "{n} flights, mean impact time {:.6} s, {:.2} µs/flight",
+        acc / n as f64,
+        t.elapsed().as_secs_f64() * 1e6 / n as f64
+    );
 }

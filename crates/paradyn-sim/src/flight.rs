@@ -583,7 +583,7 @@ impl<'a> Sim<'a> {
             (2.0 * mass * G / (rho * cds)).sqrt()
         };
         let stage = Stage {
-            index: self.stages.len(),
+            number: self.stages.len() + 1,
             start_time: self.t,
             end_time: f64::NAN,
             start_altitude: self.y[1],
@@ -595,8 +595,8 @@ impl<'a> Sim<'a> {
         };
         if let Some(last) = self.stages.last_mut() {
             if last.start_time == self.t {
-                let index = last.index;
-                *last = Stage { index, ..stage };
+                let number = last.number;
+                *last = Stage { number, ..stage };
                 if let Some(lp) = self.stage_parts.last_mut() {
                     *lp = parts;
                 }
@@ -661,7 +661,7 @@ impl<'a> Sim<'a> {
             added_mass: aux.added_mass,
             loads: aux.loads.clone(),
             load_factor: aux.load_factor,
-            stage: self.stages.len().saturating_sub(1),
+            stage: self.stages.len(),
             event,
         }
     }

@@ -69,7 +69,8 @@ pub struct EventReport {
 /// A stage: an interval between events that deploy or release a parachute.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Stage {
-    pub index: usize,
+    /// 1 for the first stage (the paper's stage I), 2, 3, …
+    pub number: usize,
     pub start_time: f64,
     pub end_time: f64,
     pub start_altitude: f64,
@@ -149,7 +150,7 @@ pub struct Row {
     /// Opening load of each parachute, in model order (N; 0 when not deployed or gone).
     pub loads: Vec<f64>,
     pub load_factor: f64,
-    /// Index into `Summary::stages`.
+    /// The stage's `number` (1 = first stage).
     pub stage: usize,
     /// Name of the event at this instant, if the row is an event row.
     pub event: Option<String>,
@@ -160,6 +161,57 @@ pub struct Row {
 pub struct Trajectory {
     pub parachute_names: Vec<String>,
     pub rows: Vec<Row>,
+}
+
+impl Trajectory {
+    /// Column names with units, as in `trajectory.csv`: the numbers of [`Row::numbers`], then
+    /// `stage` and `event`.
+    pub fn columns(&self) -> Vec<String> {
+        let mut cols: Vec<String> = [
+            "time_s",
+            "x_m",
+            "h_m",
+            "vx_m_s",
+            "vh_m_s",
+            "speed_m_s",
+            "air_speed_m_s",
+            "angle_deg",
+            "density_kg_m3",
+            "mass_kg",
+            "drag_area_m2",
+            "added_mass_kg",
+        ]
+        .map(String::from)
+        .to_vec();
+        cols.extend(self.parachute_names.iter().map(|n| format!("load_{n}_N")));
+        cols.push("load_factor_g".into());
+        cols.push("stage".into());
+        cols.push("event".into());
+        cols
+    }
+}
+
+impl Row {
+    /// The numeric columns of [`Trajectory::columns`], in order (all but `stage` and `event`).
+    pub fn numbers(&self) -> Vec<f64> {
+        let mut v = vec![
+            self.time,
+            self.x,
+            self.h,
+            self.vx,
+            self.vh,
+            self.speed,
+            self.air_speed,
+            self.angle_deg,
+            self.density,
+            self.mass,
+            self.drag_area,
+            self.added_mass,
+        ];
+        v.extend(&self.loads);
+        v.push(self.load_factor);
+        v
+    }
 }
 
 /// A flown scenario.

@@ -1,7 +1,7 @@
 //! The `flight` study: the base flight with its trajectory — the paper's Figures 2 and 3
 //! (trajectory, speed and trajectory angle against time, stage changes marked), and the drag
 //! area, added mass and opening load through each opening.
-use paradyn_sim::summary::{Row, Summary};
+use paradyn_sim::summary::{Row, Summary, Trajectory};
 use paradyn_sim::{fly, FlyOptions};
 use serde_json::json;
 
@@ -33,8 +33,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &FlightSpec, hooks: &Hooks<'_>) -> 
         }),
         ..Default::default()
     };
-    out.tables
-        .push(trajectory_table(n, &traj.parachute_names, &traj.rows));
+    out.tables.push(trajectory_table(n, traj));
     out.tables.push(events_table(n, s));
     out.tables.push(openings_table(n, s));
     out.tables.push(stages_table(n, s));
@@ -66,56 +65,17 @@ pub fn run(_batch: &Batch, st: &Study, spec: &FlightSpec, hooks: &Hooks<'_>) -> 
     Ok(out)
 }
 
-fn trajectory_table(n: &str, names: &[String], rows: &[Row]) -> Table {
-    let mut cols: Vec<String> = [
-        "time_s",
-        "x_m",
-        "h_m",
-        "vx_m_s",
-        "vh_m_s",
-        "speed_m_s",
-        "air_speed_m_s",
-        "angle_deg",
-        "density_kg_m3",
-        "mass_kg",
-        "drag_area_m2",
-        "added_mass_kg",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for c in names {
-        cols.push(format!("load_{c}_N"));
-    }
-    cols.extend(["load_factor_g", "stage", "event"].map(String::from));
+fn trajectory_table(n: &str, traj: &Trajectory) -> Table {
     let mut t = Table {
         name: format!("{n}-trajectory"),
         title: "Trajectory (fixed interval plus a row at each event)".into(),
-        columns: cols,
-        rows: Vec::with_capacity(rows.len()),
+        columns: traj.columns(),
+        rows: Vec::with_capacity(traj.rows.len()),
         note: None,
     };
-    for r in rows {
-        let mut v: Vec<Cell> = [
-            r.time,
-            r.x,
-            r.h,
-            r.vx,
-            r.vh,
-            r.speed,
-            r.air_speed,
-            r.angle_deg,
-            r.density,
-            r.mass,
-            r.drag_area,
-            r.added_mass,
-        ]
-        .into_iter()
-        .map(Cell::from)
-        .collect();
-        v.extend(r.loads.iter().map(|x| Cell::from(*x)));
-        v.push(Cell::from(r.load_factor));
-        v.push(Cell::from(r.stage + 1));
+    for r in &traj.rows {
+        let mut v: Vec<Cell> = r.numbers().into_iter().map(Cell::from).collect();
+        v.push(Cell::from(r.stage));
         v.push(r.event.clone().map_or(Cell::Empty, Cell::Text));
         t.rows.push(v);
     }
@@ -202,7 +162,7 @@ fn stages_table(n: &str, s: &Summary) -> Table {
     );
     for st in &s.stages {
         t.rows.push(vec![
-            (st.index + 1).into(),
+            st.number.into(),
             st.start_time.into(),
             st.end_time.into(),
             st.start_altitude.into(),
@@ -292,8 +252,7 @@ fn figures(n: &str, s: &Summary, names: &[String], rows: &[Row]) -> Vec<Figure> 
                 at: st.terminal_velocity,
                 label: format!(
                     "V_t stage {} at ground {:.2} m/s",
-                    st.index + 1,
-                    st.terminal_velocity
+                    st.number, st.terminal_velocity
                 ),
             });
         }

@@ -3,7 +3,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use paradyn_sim::summary::{Flight, Summary, Trajectory};
+use paradyn_sim::summary::{Flight, Summary};
 use paradyn_sim::units::Dimension;
 use paradyn_sim::{fly, FlyOptions, Param};
 
@@ -64,57 +64,14 @@ pub fn run(c: &SimulateCommand) -> Result<ExitCode> {
 
 /// The trajectory as CSV with units in the header.
 pub fn trajectory_csv(flight: &Flight) -> Result<String> {
-    let Some(Trajectory {
-        parachute_names,
-        rows,
-    }) = &flight.trajectory
-    else {
+    let Some(traj) = &flight.trajectory else {
         return Err(CliError::failed("no trajectory was recorded"));
     };
     let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header = vec![
-        "time_s",
-        "x_m",
-        "h_m",
-        "vx_m_s",
-        "vh_m_s",
-        "speed_m_s",
-        "air_speed_m_s",
-        "angle_deg",
-        "density_kg_m3",
-        "mass_kg",
-        "drag_area_m2",
-        "added_mass_kg",
-    ]
-    .into_iter()
-    .map(String::from)
-    .collect::<Vec<_>>();
-    for n in parachute_names {
-        header.push(format!("load_{n}_N"));
-    }
-    header.extend(["load_factor_g", "stage", "event"].map(String::from));
-    w.write_record(&header)
+    w.write_record(traj.columns())
         .map_err(|e| CliError::failed(e.to_string()))?;
-    for r in rows {
-        let mut rec = vec![
-            r.time,
-            r.x,
-            r.h,
-            r.vx,
-            r.vh,
-            r.speed,
-            r.air_speed,
-            r.angle_deg,
-            r.density,
-            r.mass,
-            r.drag_area,
-            r.added_mass,
-        ]
-        .into_iter()
-        .map(|v| format!("{v}"))
-        .collect::<Vec<_>>();
-        rec.extend(r.loads.iter().map(|v| format!("{v}")));
-        rec.push(format!("{}", r.load_factor));
+    for r in &traj.rows {
+        let mut rec: Vec<String> = r.numbers().iter().map(|v| format!("{v}")).collect();
         rec.push(r.stage.to_string());
         rec.push(r.event.clone().unwrap_or_default());
         w.write_record(&rec)
@@ -189,7 +146,7 @@ pub fn text_summary(s: &Summary) -> String {
         let _ = writeln!(
             o,
             "  {} {:>7.3}–{:<7.3} s  {:<45} V_t {:.2} m/s at ground, {:.2} m/s at {:.0} m",
-            st.index + 1,
+            st.number,
             st.start_time,
             st.end_time,
             st.configuration,
