@@ -61,7 +61,7 @@ fn design_infeasible_limits_exit_3_after_printing() {
     let j = r.json();
     assert_eq!(j["feasible"], false);
     assert!(j["min_altitude"].is_null());
-    assert!(j["best_infeasible"]["violated"].as_array().unwrap().len() >= 1);
+    assert!(!j["best_infeasible"]["violated"].as_array().unwrap().is_empty());
     assert!(r.stderr.contains("infeasible"), "{}", r.stderr);
 }
 

@@ -211,10 +211,7 @@ mod tests {
                 (point(a, b, c, d + h, rate, t).value - point(a, b, c, d - h, rate, t).value) / (2.0 * h),
             ];
             for (k, (f, g)) in fd.iter().zip(p.grad).enumerate() {
-                assert!(
-                    (f - g).abs() < 1e-5 * (1.0 + f.abs()),
-                    "t={t} k={k}"
-                );
+                assert!((f - g).abs() < 1e-5 * (1.0 + f.abs()), "t={t} k={k}");
             }
         }
     }

@@ -338,6 +338,34 @@ impl<const N: usize> Dop853<N> {
         Ok(s)
     }
 
+    /// Start at `(t, y)` with `f0 = f(t, y)` already known (the caller evaluated it):
+    /// only the starting-step heuristic's one evaluation is spent here.
+    pub fn with_derivative<F>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        rhs: &mut F,
+    ) -> Result<Self, OdeError>
+    where
+        F: FnMut(f64, &[f64; N], &mut [f64; N]),
+    {
+        if f0.iter().any(|v| !v.is_finite()) {
+            return Err(OdeError::NonFinite { t });
+        }
+        let mut s = Self {
+            settings,
+            t,
+            y,
+            f: f0,
+            h: 0.0,
+            fac_old: 1e-4,
+            stats: Stats::default(),
+        };
+        s.h = s.initial_step(rhs)?;
+        Ok(s)
+    }
+
     /// Restart at `(t, y)` after a discontinuity: re-evaluate `f`, choose a fresh initial
     /// step (bounded by `h_hint` if given) and forget the step-control history.
     pub fn restart<F>(
@@ -607,6 +635,55 @@ fn stage_state<const N: usize>(
             acc += a[j] * k[j][i];
         }
         out[i] = y[i] + h * acc;
+    }
+}
+
+impl<const N: usize> crate::ode::Stepper<N> for Dop853<N> {
+    type Dense = Dense853<N>;
+    #[inline]
+    fn start<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        rhs: &mut F,
+    ) -> Result<Self, OdeError> {
+        Self::with_derivative(settings, t, y, f0, rhs)
+    }
+    #[inline]
+    fn step<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        &mut self,
+        t_end: f64,
+        rhs: &mut F,
+    ) -> Result<Dense853<N>, OdeError> {
+        Dop853::step(self, t_end, rhs)
+    }
+    #[inline]
+    fn rewind(&mut self, t: f64, y: [f64; N], f: [f64; N]) {
+        Dop853::rewind(self, t, y, f);
+    }
+    #[inline]
+    fn point(&self) -> (f64, [f64; N], [f64; N]) {
+        (self.t, self.y, self.f)
+    }
+    #[inline]
+    fn work(&self) -> Stats {
+        self.stats
+    }
+}
+
+impl<const N: usize> crate::ode::Interpolant<N> for Dense853<N> {
+    #[inline]
+    fn span(&self) -> (f64, f64) {
+        (self.t0, self.t1())
+    }
+    #[inline]
+    fn at(&self, t: f64) -> [f64; N] {
+        self.eval(t)
+    }
+    #[inline]
+    fn component(&self, t: f64, i: usize) -> f64 {
+        self.eval_component(t, i)
     }
 }
 

@@ -7,9 +7,11 @@
 //! root (ground, height trigger, wind-table knot, tropopause) → repeat. Each piece has a smooth
 //! right-hand side, so the Runge–Kutta error control and its dense output stay accurate.
 use crate::atmosphere::{Atmosphere, Z_TOP};
+use crate::dop853::Dop853;
 use crate::error::{Error, Result};
+use crate::model::Method;
 use crate::model::{Action, Model, Trigger, G};
-use crate::ode::{self, Dense, Dopri5, Settings};
+use crate::ode::{self, Dopri5, Interpolant, Settings, Stepper};
 use crate::summary::*;
 use crate::wind::Wind;
 
@@ -200,6 +202,16 @@ fn term_values(term: &Term, t: f64, rho: f64, drho: f64, vh: f64) -> (f64, f64, 
     )
 }
 
+/// Vectors a piece needs, kept across pieces so that a flight allocates them once.
+#[derive(Debug, Default)]
+struct Buffers {
+    heights: Vec<(usize, f64)>,
+    knot_side: Vec<f64>,
+    hist: Vec<[f64; 2]>,
+    end_samples: Vec<f64>,
+    scratch: Aux,
+}
+
 /// Run-time state of a parachute.
 #[derive(Debug, Clone, Default)]
 struct ChuteState {
@@ -265,6 +277,7 @@ struct Sim<'a> {
     rows: Vec<Row>,
     next_output: f64,
     knots: Vec<f64>,
+    buf: Buffers,
 }
 
 /// Tolerance for "due at this instant" comparisons of breakpoint times.
@@ -324,6 +337,7 @@ impl<'a> Sim<'a> {
             rows: Vec::new(),
             next_output: 0.0,
             knots,
+            buf: Buffers::default(),
         }
     }
 
@@ -708,7 +722,14 @@ impl<'a> Sim<'a> {
                 }
             }
             self.segments += 1;
-            let (t_stop, y_stop, why) = self.integrate_piece(&cfg, &env, settings, t_next, &mut aux)?;
+            let (t_stop, y_stop, why) = match m.solver.method {
+                Method::Dopri5 => {
+                    self.integrate_piece::<Dopri5<4>>(&cfg, &env, settings, t_next, &mut aux)?
+                }
+                Method::Dop853 => {
+                    self.integrate_piece::<Dop853<4>>(&cfg, &env, settings, t_next, &mut aux)?
+                }
+            };
             self.t = t_stop;
             self.y = y_stop;
             stop = why;
@@ -767,7 +788,8 @@ impl<'a> Sim<'a> {
 
     /// Integrate one piece with a frozen configuration; return where and why it stopped.
     /// `aux` comes in holding the full evaluation at the start of the piece.
-    fn integrate_piece(
+    #[inline(always)]
+    fn integrate_piece<S: Stepper<4>>(
         &mut self,
         cfg: &Config,
         env: &Env,
@@ -776,76 +798,80 @@ impl<'a> Sim<'a> {
         aux: &mut Aux,
     ) -> Result<(f64, [f64; 4], Stop)> {
         let m = self.m;
+        // f(t, y) at the start is the caller's full evaluation (same configuration).
+        let f0 = [self.y[2], self.y[3], aux.ax, aux.ah];
         let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
-        let mut ode = Dopri5::new(settings, self.t, self.y, &mut f)?;
-        // Root functions: ground, armed height triggers, knots (either direction).
-        let heights: Vec<(usize, f64)> = self
-            .events
-            .iter()
-            .enumerate()
-            .filter_map(|(i, e)| {
+        let mut ode = S::start(settings, self.t, self.y, f0, &mut f)?;
+        // Root functions: ground, armed height triggers, knots (either direction). The
+        // per-piece vectors reuse the flight's buffers (no allocation after the first piece).
+        let mut b = std::mem::take(&mut self.buf);
+        b.heights.clear();
+        b.heights
+            .extend(self.events.iter().enumerate().filter_map(|(i, e)| {
                 if e.fired.is_none() {
                     e.armed_height.map(|h| (i, h))
                 } else {
                     None
                 }
-            })
-            .collect();
-        let knot_side: Vec<f64> = self
-            .knots
-            .iter()
-            .map(|k| {
-                // Within 1 µm of a knot the store is on it (just stopped there): its side is
-                // the one it is moving to, so the knot is not found again.
-                let g = self.y[1] - k;
-                if g.abs() < 1e-6 {
-                    if self.y[3] < 0.0 {
-                        -1.0
-                    } else {
-                        1.0
-                    }
+            }));
+        b.knot_side.clear();
+        b.knot_side.extend(self.knots.iter().map(|k| {
+            // Within 1 µm of a knot the store is on it (just stopped there): its side is
+            // the one it is moving to, so the knot is not found again.
+            let g = self.y[1] - k;
+            if g.abs() < 1e-6 {
+                if self.y[3] < 0.0 {
+                    -1.0
                 } else {
-                    g.signum()
+                    1.0
                 }
-            })
-            .collect();
+            } else {
+                g.signum()
+            }
+        }));
+        let Buffers {
+            heights,
+            knot_side,
+            hist,
+            end_samples,
+            scratch,
+        } = &mut b;
         // Local-maximum detectors: previous two sample values per quantity.
         let nq = 1 + m.parachutes.len();
-        let mut hist: Vec<[f64; 2]> = vec![[f64::NAN; 2]; nq];
         let sample = |aux: &Aux, q: usize| if q == 0 { aux.load_factor } else { aux.loads[q - 1] };
         // `aux` holds the full evaluation at the start of the piece (made by the caller;
         // the integrator's light stages leave it alone).
-        for (q, hq) in hist.iter_mut().enumerate() {
-            hq[1] = sample(aux, q);
+        hist.clear();
+        hist.extend((0..nq).map(|q| [f64::NAN, sample(aux, q)]));
+        end_samples.clear();
+        end_samples.resize(nq, 0.0);
+        if scratch.loads.len() != m.parachutes.len() {
+            *scratch = self.new_aux();
         }
-        let mut prev_dense: Option<Dense<4>> = None;
-        let mut end_samples = vec![0.0; nq];
-        let mut scratch = self.new_aux();
+        let mut prev_dense: Option<S::Dense> = None;
         let mut prev_acc = [aux.ax, aux.ah];
-        let mut best_jerk_step: Option<Dense<4>> = None;
+        let mut best_jerk_step: Option<S::Dense> = None;
         let mut best_jerk = self.peak_jerk.value;
         loop {
-            if self.stats.steps + ode.stats.steps >= m.solver.max_steps {
+            if self.stats.steps + ode.work().steps >= m.solver.max_steps {
                 return Err(Error::StepLimit {
                     limit: m.solver.max_steps,
-                    time: ode.t,
+                    time: ode.point().0,
                 });
             }
-            let y_old = ode.y;
-            let t_old = ode.t;
-            let f_old = ode.f;
+            let (t_old, y_old, f_old) = ode.point();
             let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
             let dense = ode.step(t_next, &mut f)?;
             if aux.out_of_atmosphere {
-                self.stats = add(self.stats, ode.stats);
+                self.stats = add(self.stats, ode.work());
+                let (t_fail, y_fail, _) = ode.point();
                 return Err(Error::OutOfAtmosphere {
-                    time: ode.t,
-                    altitude: ode.y[1] + m.atmosphere.ground_elevation(),
+                    time: t_fail,
+                    altitude: y_fail[1] + m.atmosphere.ground_elevation(),
                 });
             }
             // aux is filled below at the point where this step ends (step end or root).
-            let y_new = ode.y;
-            let t_new = ode.t;
+            let (t_new, y_new, _) = ode.point();
             // Earliest root in this step.
             let mut root: Option<(f64, Stop)> = None;
             let mut consider = |g0: f64, g1: f64, comp: &dyn Fn(f64) -> f64, why: Stop| {
@@ -856,12 +882,12 @@ impl<'a> Sim<'a> {
                     }
                 }
             };
-            consider(y_old[1], y_new[1], &|t| dense.eval_component(t, 1), Stop::Ground);
-            for &(e, hk) in &heights {
+            consider(y_old[1], y_new[1], &|t| dense.component(t, 1), Stop::Ground);
+            for &(e, hk) in heights.iter() {
                 consider(
                     y_old[1] - hk,
                     y_new[1] - hk,
-                    &|t| dense.eval_component(t, 1) - hk,
+                    &|t| dense.component(t, 1) - hk,
                     Stop::Height(e),
                 );
             }
@@ -871,12 +897,7 @@ impl<'a> Sim<'a> {
                 } else {
                     y_old[1] - hk
                 };
-                consider(
-                    g0,
-                    y_new[1] - hk,
-                    &|t| dense.eval_component(t, 1) - hk,
-                    Stop::Knot,
-                );
+                consider(g0, y_new[1] - hk, &|t| dense.component(t, 1) - hk, Stop::Knot);
             }
             let (t_end, y_end, stop) = match root {
                 Some((tr, why)) => {
@@ -887,12 +908,12 @@ impl<'a> Sim<'a> {
                     ode.rewind(t_old, y_old, f_old);
                     let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
                     for _ in 0..1000 {
-                        if ode.t >= tr {
+                        if ode.point().0 >= tr {
                             break;
                         }
                         ode.step(tr, &mut f)?;
                     }
-                    let yr = ode.y;
+                    let yr = ode.point().1;
                     let mut dy = [0.0; 4];
                     rhs(cfg, env, tr, &yr, &mut dy, aux);
                     (tr, yr, Some(why))
@@ -938,20 +959,20 @@ impl<'a> Sim<'a> {
                         self.chutes[q - 1].peak.map_or(f64::NEG_INFINITY, |p| p.0)
                     };
                     if b >= a && b >= c && b >= running - 1e-9 * running.abs() && (b > a || b > c) {
-                        let tm = pd.t1();
+                        let (pd_t0, tm) = pd.span();
                         let eval_q = |t: f64, aux: &mut Aux| {
-                            let yy = if t <= tm { pd.eval(t) } else { dense.eval(t) };
+                            let yy = if t <= tm { pd.at(t) } else { dense.at(t) };
                             let mut dy = [0.0; 4];
                             rhs(cfg, env, t, &yy, &mut dy, aux);
                             sample(aux, q)
                         };
                         let (tq, vq) = ode::maximize(
-                            |t| eval_q(t, &mut scratch),
-                            pd.t0,
+                            |t| eval_q(t, scratch),
+                            pd_t0,
                             t_end,
                             // Near a smooth maximum the value's error is quadratic in
-                            // the abscissa's: 1e-7 of the interval leaves ~1e-14 relative.
-                            1e-7 * (t_end - pd.t0),
+                            // the abscissa's: 1e-5 of the interval leaves ~1e-10 relative.
+                            1e-5 * (t_end - pd_t0),
                             100,
                         );
                         if q == 0 {
@@ -978,7 +999,7 @@ impl<'a> Sim<'a> {
                 while self.next_output <= t_end && guard < 10_000_000 {
                     let to = self.next_output;
                     if to > t_old {
-                        let yy = dense.eval(to);
+                        let yy = dense.at(to);
                         let mut a2 = self.new_aux();
                         let mut dy = [0.0; 4];
                         rhs(cfg, env, to, &yy, &mut dy, &mut a2);
@@ -998,21 +1019,23 @@ impl<'a> Sim<'a> {
                 if let Some(d) = best_jerk_step {
                     self.refine_jerk(cfg, env, &d, t_end);
                 }
-                self.stats = add(self.stats, ode.stats);
+                self.stats = add(self.stats, ode.work());
+                self.buf = b;
                 return Ok((t_end, y_end, why));
             }
         }
     }
 
     /// Chord jerk on 8 sub-intervals of one step (the step's chord is a lower bound).
-    fn refine_jerk(&mut self, cfg: &Config, env: &Env, d: &Dense<4>, t_cap: f64) {
+    fn refine_jerk(&mut self, cfg: &Config, env: &Env, d: &impl Interpolant<4>, t_cap: f64) {
         let mut aux = self.new_aux();
-        let t1 = d.t1().min(t_cap);
+        let (t0, t1) = d.span();
+        let t1 = t1.min(t_cap);
         let n = 8;
         let mut prev: Option<(f64, f64, f64)> = None;
         for j in 0..=n {
-            let t = d.t0 + (t1 - d.t0) * f64::from(j) / f64::from(n);
-            let y = d.eval(t);
+            let t = t0 + (t1 - t0) * f64::from(j) / f64::from(n);
+            let y = d.at(t);
             let mut dy = [0.0; 4];
             rhs(cfg, env, t, &y, &mut dy, &mut aux);
             if let Some((tp, axp, ahp)) = prev {
@@ -1100,7 +1123,13 @@ impl<'a> Sim<'a> {
             peak_jerk_time: self.peak_jerk.time,
             events,
             stages: self.stages.clone(),
-            solver: SolverReport::new(&self.stats, self.segments, m.solver.rtol, m.solver.atol),
+            solver: SolverReport::new(
+                m.solver.method,
+                &self.stats,
+                self.segments,
+                m.solver.rtol,
+                m.solver.atol,
+            ),
             notes,
         };
         let trajectory = if self.opts.trajectory {

@@ -91,9 +91,22 @@ pub struct Event {
     pub actions: Vec<Action>,
 }
 
+/// The embedded Runge–Kutta pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Dormand–Prince 5(4), 4th-order dense output (the default: cheapest at the default
+    /// tolerance).
+    #[default]
+    Dopri5,
+    /// Dormand–Prince 8(5,3), 7th-order dense output (fewer evaluations at tight tolerances).
+    Dop853,
+}
+
 /// Integrator settings and limits.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolverConfig {
+    pub method: Method,
     pub rtol: f64,
     pub atol: f64,
     /// Largest step (s).
@@ -109,6 +122,7 @@ pub struct SolverConfig {
 impl Default for SolverConfig {
     fn default() -> Self {
         Self {
+            method: Method::Dopri5,
             rtol: DEFAULT_RTOL,
             atol: DEFAULT_ATOL,
             max_step: 10.0,
@@ -365,6 +379,18 @@ impl Model {
             .unwrap_or(true);
         let mut solver = SolverConfig::default();
         if let Some(sv) = &s.solver {
+            if let Some(name) = &sv.method {
+                solver.method = match name.as_str() {
+                    "dopri5" => Method::Dopri5,
+                    "dop853" => Method::Dop853,
+                    other => {
+                        return Err(Error::invalid(
+                            "solver.method",
+                            format!("unknown method {other:?}: expected \"dopri5\" or \"dop853\""),
+                        ))
+                    }
+                };
+            }
             if let Some(r) = sv.rtol {
                 solver.rtol = r;
             }

@@ -166,6 +166,34 @@ impl<const N: usize> Dopri5<N> {
         Ok(s)
     }
 
+    /// Start at `(t, y)` with `f0 = f(t, y)` already known (the caller evaluated it):
+    /// only the starting-step heuristic's one evaluation is spent here.
+    pub fn with_derivative<F>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        rhs: &mut F,
+    ) -> Result<Self, OdeError>
+    where
+        F: FnMut(f64, &[f64; N], &mut [f64; N]),
+    {
+        if f0.iter().any(|v| !v.is_finite()) {
+            return Err(OdeError::NonFinite { t });
+        }
+        let mut s = Self {
+            settings,
+            t,
+            y,
+            f: f0,
+            h: 0.0,
+            ln_err_old: 1e-4f64.ln(),
+            stats: Stats::default(),
+        };
+        s.h = s.initial_step(rhs)?;
+        Ok(s)
+    }
+
     /// Restart at `(t, y)` after a discontinuity: re-evaluate `f`, choose a fresh initial
     /// step (bounded by `h_hint` if given) and forget the step-control history.
     pub fn restart<F>(
@@ -389,6 +417,93 @@ impl<const N: usize> Dopri5<N> {
             err += (e / sk) * (e / sk);
         }
         (y_new, k, (err / N as f64).sqrt())
+    }
+}
+
+/// A one-step integrator with dense output, as the flight loop drives it: start, take one
+/// accepted step at a time (never past `t_end`), go back to the start of a step.
+/// Implemented by [`Dopri5`] (the default) and [`crate::dop853::Dop853`].
+pub trait Stepper<const N: usize>: Sized {
+    /// The interpolant of one accepted step.
+    type Dense: Interpolant<N>;
+    /// Start at `(t, y)` with `f0 = f(t, y)`.
+    fn start<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        rhs: &mut F,
+    ) -> Result<Self, OdeError>;
+    /// One accepted step, never past `t_end`; the last lands on `t_end` exactly.
+    fn step<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        &mut self,
+        t_end: f64,
+        rhs: &mut F,
+    ) -> Result<Self::Dense, OdeError>;
+    /// Go back to an earlier accepted point `(t, y)` with `f = f(t, y)`.
+    fn rewind(&mut self, t: f64, y: [f64; N], f: [f64; N]);
+    /// Current time, state and derivative.
+    fn point(&self) -> (f64, [f64; N], [f64; N]);
+    /// Work done so far.
+    fn work(&self) -> Stats;
+}
+
+/// The dense output of one step.
+pub trait Interpolant<const N: usize>: Copy {
+    /// Start and end of the step.
+    fn span(&self) -> (f64, f64);
+    /// The interpolated state at `t`.
+    fn at(&self, t: f64) -> [f64; N];
+    /// One component of it.
+    fn component(&self, t: f64, i: usize) -> f64;
+}
+
+impl<const N: usize> Stepper<N> for Dopri5<N> {
+    type Dense = Dense<N>;
+    #[inline]
+    fn start<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        rhs: &mut F,
+    ) -> Result<Self, OdeError> {
+        Self::with_derivative(settings, t, y, f0, rhs)
+    }
+    #[inline]
+    fn step<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        &mut self,
+        t_end: f64,
+        rhs: &mut F,
+    ) -> Result<Dense<N>, OdeError> {
+        Dopri5::step(self, t_end, rhs)
+    }
+    #[inline]
+    fn rewind(&mut self, t: f64, y: [f64; N], f: [f64; N]) {
+        Dopri5::rewind(self, t, y, f);
+    }
+    #[inline]
+    fn point(&self) -> (f64, [f64; N], [f64; N]) {
+        (self.t, self.y, self.f)
+    }
+    #[inline]
+    fn work(&self) -> Stats {
+        self.stats
+    }
+}
+
+impl<const N: usize> Interpolant<N> for Dense<N> {
+    #[inline]
+    fn span(&self) -> (f64, f64) {
+        (self.t0, self.t1())
+    }
+    #[inline]
+    fn at(&self, t: f64) -> [f64; N] {
+        self.eval(t)
+    }
+    #[inline]
+    fn component(&self, t: f64, i: usize) -> f64 {
+        self.eval_component(t, i)
     }
 }
 

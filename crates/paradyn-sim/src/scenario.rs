@@ -154,6 +154,9 @@ pub struct ModelOptions {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Solver {
+    /// `"dopri5"` (default) or `"dop853"`.
+    #[serde(default)]
+    pub method: Option<String>,
     #[serde(default)]
     pub rtol: Option<f64>,
     #[serde(default)]

@@ -89,6 +89,7 @@ pub struct Stage {
 /// Integrator work.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SolverReport {
+    pub method: crate::model::Method,
     pub steps: usize,
     pub rejected_steps: usize,
     pub rhs_evaluations: usize,
@@ -99,8 +100,15 @@ pub struct SolverReport {
 }
 
 impl SolverReport {
-    pub(crate) fn new(s: &Stats, segments: usize, rtol: f64, atol: f64) -> Self {
+    pub(crate) fn new(
+        method: crate::model::Method,
+        s: &Stats,
+        segments: usize,
+        rtol: f64,
+        atol: f64,
+    ) -> Self {
         Self {
+            method,
             steps: s.steps,
             rejected_steps: s.rejected,
             rhs_evaluations: s.rhs_evals,

@@ -273,3 +273,55 @@ fn wind_table_at_ground_level_keeps_loose_tolerances_accurate() {
         assert!(rel(s.impact.time, exact.impact.time) < tol);
     }
 }
+
+#[test]
+fn the_two_integrators_agree() {
+    // Dormand–Prince 5(4) and 8(5,3) share nothing but the right-hand side: at tight
+    // tolerances they must give the same flight, here the standard case and a windy,
+    // height-triggered variant.
+    let base: Value = serde_json::from_str(include_str!("../../../configs/sirac.json")).unwrap();
+    let mut windy = base.clone();
+    windy["wind"] = json!([{"height": "0 m", "speed": "3 m/s"}, {"height": "300 m", "speed": "9 m/s"}]);
+    windy["sequence"][2]["trigger"] = json!({"height_below": "150 m"});
+    for case in [base, windy] {
+        let run = |method: &str| {
+            let mut v = case.clone();
+            v["solver"] = json!({"method": method, "rtol": 1e-11, "atol": 1e-11});
+            fly_summary(&Model::from_value(&v).unwrap()).unwrap()
+        };
+        let (a, b) = (run("dopri5"), run("dop853"));
+        assert!(
+            b.solver.rhs_evaluations < a.solver.rhs_evaluations,
+            "8th order is cheaper at 1e-11"
+        );
+        for (x, y, what) in [
+            (a.impact.time, b.impact.time, "impact time"),
+            (a.impact.velocity, b.impact.velocity, "impact velocity"),
+            (a.impact.range, b.impact.range, "range"),
+            (
+                a.parachutes[1].fill_start_velocity.unwrap(),
+                b.parachutes[1].fill_start_velocity.unwrap(),
+                "V0",
+            ),
+            (
+                a.parachutes[1].peak_load.unwrap(),
+                b.parachutes[1].peak_load.unwrap(),
+                "peak load",
+            ),
+            (a.peak_load_factor, b.peak_load_factor, "load factor"),
+        ] {
+            assert!(rel(x, y) < 1e-9, "{what}: dopri5 {x} vs dop853 {y}");
+        }
+    }
+}
+
+#[test]
+fn vacuum_parabola_with_dop853() {
+    let mut v = store_only(457.2, 41.15, 10.0, 1e-15, 1e-11);
+    v["solver"]["method"] = json!("dop853");
+    let s = fly_summary(&Model::from_value(&v).unwrap()).unwrap();
+    let (h0, vv, th) = (457.2, 41.15, 10f64.to_radians());
+    let t_star = (vv * th.sin() + ((vv * th.sin()).powi(2) + 2.0 * G * h0).sqrt()) / G;
+    assert!(rel(s.impact.time, t_star) < 1e-10);
+    assert!(rel(s.impact.velocity, (vv * vv + 2.0 * G * h0).sqrt()) < 1e-10);
+}

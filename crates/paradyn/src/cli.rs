@@ -13,6 +13,8 @@ pub struct Args {
     pub command: Command,
 }
 
+// Parsed once per run: the size of the largest variant costs nothing worth boxing for.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Fly one scenario and print its summary (events, openings, loads, impact).
