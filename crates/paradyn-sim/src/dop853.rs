@@ -658,6 +658,22 @@ impl<const N: usize> crate::ode::Stepper<N> for Dop853<N> {
     ) -> Result<Dense853<N>, OdeError> {
         Dop853::step(self, t_end, rhs)
     }
+    /// DOP853's last stage is a dense-output stage inside the step, so the marked call is an
+    /// extra evaluation at the step's end (counted in the stats).
+    #[inline]
+    fn step_marked<F: FnMut(f64, &[f64; N], &mut [f64; N], bool)>(
+        &mut self,
+        t_end: f64,
+        rhs: &mut F,
+    ) -> Result<Dense853<N>, OdeError> {
+        let d = Dop853::step(self, t_end, &mut |t, y: &[f64; N], dy: &mut [f64; N]| {
+            rhs(t, y, dy, false)
+        })?;
+        let mut f = [0.0; N];
+        rhs(self.t, &self.y, &mut f, true);
+        self.stats.rhs_evals += 1;
+        Ok(d)
+    }
     #[inline]
     fn rewind(&mut self, t: f64, y: [f64; N], f: [f64; N]) {
         Dop853::rewind(self, t, y, f);

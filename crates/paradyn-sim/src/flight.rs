@@ -106,6 +106,17 @@ fn rhs_light(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], dy: &mut [f64; 4], a
     rhs_impl::<false>(cfg, env, t, y, dy, aux);
 }
 
+/// The integrator's stages light, its stage at the new point full (see `Stepper::step_marked`):
+/// after an accepted step `aux` holds the loads and load factor at the step's end.
+#[inline]
+fn rhs_marked(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], dy: &mut [f64; 4], aux: &mut Aux, at_end: bool) {
+    if at_end {
+        rhs_impl::<true>(cfg, env, t, y, dy, aux);
+    } else {
+        rhs_impl::<false>(cfg, env, t, y, dy, aux);
+    }
+}
+
 #[inline(always)]
 fn rhs_impl<const FULL: bool>(
     cfg: &Config,
@@ -800,8 +811,15 @@ impl<'a> Sim<'a> {
         let m = self.m;
         // f(t, y) at the start is the caller's full evaluation (same configuration).
         let f0 = [self.y[2], self.y[3], aux.ax, aux.ah];
-        let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
-        let mut ode = S::start(settings, self.t, self.y, f0, &mut f)?;
+        // Light stages for the integrator; the full evaluation (loads, load factor) at the
+        // new point of each step, which leaves `aux` holding the step end's values.
+        let mut ode = S::start(
+            settings,
+            self.t,
+            self.y,
+            f0,
+            &mut |t, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux),
+        )?;
         // Root functions: ground, armed height triggers, knots (either direction). The
         // per-piece vectors reuse the flight's buffers (no allocation after the first piece).
         let mut b = std::mem::take(&mut self.buf);
@@ -860,8 +878,9 @@ impl<'a> Sim<'a> {
                 });
             }
             let (t_old, y_old, f_old) = ode.point();
-            let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
-            let dense = ode.step(t_next, &mut f)?;
+            let dense = ode.step_marked(t_next, &mut |t, y: &[f64; 4], dy: &mut [f64; 4], e| {
+                rhs_marked(cfg, env, t, y, dy, aux, e)
+            })?;
             if aux.out_of_atmosphere {
                 self.stats = add(self.stats, ode.work());
                 let (t_fail, y_fail, _) = ode.point();
@@ -906,25 +925,27 @@ impl<'a> Sim<'a> {
                     // step gives the state there (restarting from the interpolant would
                     // carry its larger error into the rest of the flight).
                     ode.rewind(t_old, y_old, f_old);
-                    let mut f = |t: f64, y: &[f64; 4], dy: &mut [f64; 4]| rhs_light(cfg, env, t, y, dy, aux);
+                    let mut redone = false;
                     for _ in 0..1000 {
                         if ode.point().0 >= tr {
                             break;
                         }
-                        ode.step(tr, &mut f)?;
+                        ode.step_marked(tr, &mut |t, y: &[f64; 4], dy: &mut [f64; 4], e| {
+                            rhs_marked(cfg, env, t, y, dy, aux, e)
+                        })?;
+                        redone = true;
                     }
                     let yr = ode.point().1;
-                    let mut dy = [0.0; 4];
-                    rhs(cfg, env, tr, &yr, &mut dy, aux);
+                    if !redone {
+                        let mut dy = [0.0; 4];
+                        rhs(cfg, env, tr, &yr, &mut dy, aux);
+                    }
                     (tr, yr, Some(why))
                 }
                 None => (
                     t_new,
-                    {
-                        let mut dy = [0.0; 4];
-                        rhs(cfg, env, t_new, &y_new, &mut dy, aux);
-                        y_new
-                    },
+                    // `aux` already holds the full evaluation at (t_new, y_new).
+                    y_new,
                     if t_new >= t_next {
                         Some(Stop::Breakpoint)
                     } else {

@@ -283,6 +283,17 @@ impl<const N: usize> Dopri5<N> {
     where
         F: FnMut(f64, &[f64; N], &mut [f64; N]),
     {
+        self.step_marked(t_end, &mut |t, y: &[f64; N], dy: &mut [f64; N], _| rhs(t, y, dy))
+    }
+
+    /// [`Dopri5::step`] with a right-hand side told which call is at the new point: the
+    /// last argument is `true` for the first-same-as-last stage `f(t + h, y_new)`, so that a
+    /// caller can compute its by-products there (the last such call of an accepted step is
+    /// at the step's end).
+    pub fn step_marked<F>(&mut self, t_end: f64, rhs: &mut F) -> Result<Dense<N>, OdeError>
+    where
+        F: FnMut(f64, &[f64; N], &mut [f64; N], bool),
+    {
         const SAFETY: f64 = 0.9;
         const FAC_MIN: f64 = 0.2;
         const FAC_MAX: f64 = 10.0;
@@ -374,7 +385,7 @@ impl<const N: usize> Dopri5<N> {
     #[allow(clippy::needless_range_loop)]
     fn try_step<F>(&self, h: f64, rhs: &mut F) -> ([f64; N], [[f64; N]; 7], f64)
     where
-        F: FnMut(f64, &[f64; N], &mut [f64; N]),
+        F: FnMut(f64, &[f64; N], &mut [f64; N], bool),
     {
         let t = self.t;
         let y = &self.y;
@@ -384,30 +395,30 @@ impl<const N: usize> Dopri5<N> {
         for i in 0..N {
             yt[i] = y[i] + h * A21 * k[0][i];
         }
-        rhs(t + C2 * h, &yt, &mut k[1]);
+        rhs(t + C2 * h, &yt, &mut k[1], false);
         for i in 0..N {
             yt[i] = y[i] + h * (A31 * k[0][i] + A32 * k[1][i]);
         }
-        rhs(t + C3 * h, &yt, &mut k[2]);
+        rhs(t + C3 * h, &yt, &mut k[2], false);
         for i in 0..N {
             yt[i] = y[i] + h * (A41 * k[0][i] + A42 * k[1][i] + A43 * k[2][i]);
         }
-        rhs(t + C4 * h, &yt, &mut k[3]);
+        rhs(t + C4 * h, &yt, &mut k[3], false);
         for i in 0..N {
             yt[i] = y[i] + h * (A51 * k[0][i] + A52 * k[1][i] + A53 * k[2][i] + A54 * k[3][i]);
         }
-        rhs(t + C5 * h, &yt, &mut k[4]);
+        rhs(t + C5 * h, &yt, &mut k[4], false);
         for i in 0..N {
             yt[i] =
                 y[i] + h * (A61 * k[0][i] + A62 * k[1][i] + A63 * k[2][i] + A64 * k[3][i] + A65 * k[4][i]);
         }
-        rhs(t + h, &yt, &mut k[5]);
+        rhs(t + h, &yt, &mut k[5], false);
         let mut y_new = [0.0; N];
         for i in 0..N {
             y_new[i] =
                 y[i] + h * (A71 * k[0][i] + A73 * k[2][i] + A74 * k[3][i] + A75 * k[4][i] + A76 * k[5][i]);
         }
-        rhs(t + h, &y_new, &mut k[6]);
+        rhs(t + h, &y_new, &mut k[6], true);
         let Settings { rtol, atol, .. } = self.settings;
         let mut err = 0.0;
         for i in 0..N {
@@ -436,6 +447,13 @@ pub trait Stepper<const N: usize>: Sized {
     ) -> Result<Self, OdeError>;
     /// One accepted step, never past `t_end`; the last lands on `t_end` exactly.
     fn step<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        &mut self,
+        t_end: f64,
+        rhs: &mut F,
+    ) -> Result<Self::Dense, OdeError>;
+    /// [`Stepper::step`] with the right-hand side told (last argument `true`) which call is
+    /// at the new point; after an accepted step the last such call was at the step's end.
+    fn step_marked<F: FnMut(f64, &[f64; N], &mut [f64; N], bool)>(
         &mut self,
         t_end: f64,
         rhs: &mut F,
@@ -477,6 +495,14 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         rhs: &mut F,
     ) -> Result<Dense<N>, OdeError> {
         Dopri5::step(self, t_end, rhs)
+    }
+    #[inline]
+    fn step_marked<F: FnMut(f64, &[f64; N], &mut [f64; N], bool)>(
+        &mut self,
+        t_end: f64,
+        rhs: &mut F,
+    ) -> Result<Dense<N>, OdeError> {
+        Dopri5::step_marked(self, t_end, rhs)
     }
     #[inline]
     fn rewind(&mut self, t: f64, y: [f64; N], f: [f64; N]) {
