@@ -325,16 +325,10 @@ impl<const N: usize> Dop853<N> {
     where
         F: FnMut(f64, &[f64; N], &mut [f64; N]),
     {
-        let mut s = Self {
-            settings,
-            t,
-            y,
-            f: [0.0; N],
-            h: 0.0,
-            fac_old: 1e-4,
-            stats: Stats::default(),
-        };
-        s.restart(t, y, rhs, None)?;
+        let mut f0 = [0.0; N];
+        rhs(t, &y, &mut f0);
+        let mut s = Self::with_derivative(settings, t, y, f0, rhs)?;
+        s.stats.rhs_evals += 1;
         Ok(s)
     }
 
@@ -362,35 +356,8 @@ impl<const N: usize> Dop853<N> {
             fac_old: 1e-4,
             stats: Stats::default(),
         };
-        s.h = s.initial_step(rhs)?;
+        s.h = crate::ode::initial_step(8, &s.settings, t, &y, &f0, rhs, &mut s.stats)?;
         Ok(s)
-    }
-
-    /// Restart at `(t, y)` after a discontinuity: re-evaluate `f`, choose a fresh initial
-    /// step (bounded by `h_hint` if given) and forget the step-control history.
-    pub fn restart<F>(
-        &mut self,
-        t: f64,
-        y: [f64; N],
-        rhs: &mut F,
-        h_hint: Option<f64>,
-    ) -> Result<(), OdeError>
-    where
-        F: FnMut(f64, &[f64; N], &mut [f64; N]),
-    {
-        self.t = t;
-        self.y = y;
-        rhs(t, &self.y, &mut self.f);
-        self.stats.rhs_evals += 1;
-        if self.f.iter().any(|v| !v.is_finite()) {
-            return Err(OdeError::NonFinite { t });
-        }
-        self.h = self.initial_step(rhs)?;
-        if let Some(hint) = h_hint {
-            self.h = self.h.min(hint);
-        }
-        self.fac_old = 1e-4;
-        Ok(())
     }
 
     /// Go back to an earlier accepted point `(t, y)` with `f = f(t, y)` (to redo a step
@@ -399,58 +366,6 @@ impl<const N: usize> Dop853<N> {
         self.t = t;
         self.y = y;
         self.f = f;
-    }
-
-    /// Hairer's starting-step heuristic (`hinit` of `dop853`), for order 8.
-    fn initial_step<F>(&mut self, rhs: &mut F) -> Result<f64, OdeError>
-    where
-        F: FnMut(f64, &[f64; N], &mut [f64; N]),
-    {
-        const IORD: f64 = 8.0;
-        let Settings {
-            rtol, atol, h_max, ..
-        } = self.settings;
-        let n = N.max(1) as f64;
-        let mut dny = 0.0;
-        let mut dnf = 0.0;
-        for i in 0..N {
-            let sk = atol + rtol * self.y[i].abs();
-            dny += (self.y[i] / sk).powi(2);
-            dnf += (self.f[i] / sk).powi(2);
-        }
-        dny = (dny / n).sqrt();
-        dnf = (dnf / n).sqrt();
-        let mut h = if dny < 1e-10 || dnf < 1e-10 {
-            1e-6
-        } else {
-            0.01 * dny / dnf
-        };
-        h = h.min(h_max);
-        // Explicit Euler step to estimate the second derivative.
-        let mut y1 = [0.0; N];
-        for i in 0..N {
-            y1[i] = self.y[i] + h * self.f[i];
-        }
-        let mut f1 = [0.0; N];
-        rhs(self.t + h, &y1, &mut f1);
-        self.stats.rhs_evals += 1;
-        if f1.iter().any(|v| !v.is_finite()) {
-            return Err(OdeError::NonFinite { t: self.t + h });
-        }
-        let mut der2 = 0.0;
-        for i in 0..N {
-            let sk = atol + rtol * self.y[i].abs();
-            der2 += ((f1[i] - self.f[i]) / sk).powi(2);
-        }
-        der2 = (der2 / n).sqrt() / h;
-        // h^IORD · max(‖f0‖, ‖y''‖) = 0.01.
-        let der12 = der2.abs().max(dnf);
-        let h1 = if der12 <= 1e-15 {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(1.0 / IORD)
-        };
-        Ok((100.0 * h).min(h1).min(h_max))
     }
 
     /// Take one accepted step, never past `t_end`; the last step lands on `t_end` exactly.

@@ -153,16 +153,10 @@ impl<const N: usize> Dopri5<N> {
     where
         F: FnMut(f64, &[f64; N], &mut [f64; N]),
     {
-        let mut s = Self {
-            settings,
-            t,
-            y,
-            f: [0.0; N],
-            h: 0.0,
-            ln_err_old: 1e-4f64.ln(),
-            stats: Stats::default(),
-        };
-        s.restart(t, y, rhs, None)?;
+        let mut f0 = [0.0; N];
+        rhs(t, &y, &mut f0);
+        let mut s = Self::with_derivative(settings, t, y, f0, rhs)?;
+        s.stats.rhs_evals += 1;
         Ok(s)
     }
 
@@ -190,35 +184,8 @@ impl<const N: usize> Dopri5<N> {
             ln_err_old: 1e-4f64.ln(),
             stats: Stats::default(),
         };
-        s.h = s.initial_step(rhs)?;
+        s.h = initial_step(5, &s.settings, t, &y, &f0, rhs, &mut s.stats)?;
         Ok(s)
-    }
-
-    /// Restart at `(t, y)` after a discontinuity: re-evaluate `f`, choose a fresh initial
-    /// step (bounded by `h_hint` if given) and forget the step-control history.
-    pub fn restart<F>(
-        &mut self,
-        t: f64,
-        y: [f64; N],
-        rhs: &mut F,
-        h_hint: Option<f64>,
-    ) -> Result<(), OdeError>
-    where
-        F: FnMut(f64, &[f64; N], &mut [f64; N]),
-    {
-        self.t = t;
-        self.y = y;
-        rhs(t, &self.y, &mut self.f);
-        self.stats.rhs_evals += 1;
-        if self.f.iter().any(|v| !v.is_finite()) {
-            return Err(OdeError::NonFinite { t });
-        }
-        self.h = self.initial_step(rhs)?;
-        if let Some(hint) = h_hint {
-            self.h = self.h.min(hint);
-        }
-        self.ln_err_old = 1e-4f64.ln();
-        Ok(())
     }
 
     /// Go back to an earlier accepted point `(t, y)` with `f = f(t, y)` (to redo a step
@@ -227,54 +194,6 @@ impl<const N: usize> Dopri5<N> {
         self.t = t;
         self.y = y;
         self.f = f;
-    }
-
-    /// Hairer's starting-step heuristic (`hinit` of `dopri5`), for order 5.
-    fn initial_step<F>(&mut self, rhs: &mut F) -> Result<f64, OdeError>
-    where
-        F: FnMut(f64, &[f64; N], &mut [f64; N]),
-    {
-        let Settings {
-            rtol, atol, h_max, ..
-        } = self.settings;
-        let mut d0 = 0.0;
-        let mut d1 = 0.0;
-        for i in 0..N {
-            let sk = atol + rtol * self.y[i].abs();
-            d0 += (self.y[i] / sk).powi(2);
-            d1 += (self.f[i] / sk).powi(2);
-        }
-        d0 = (d0 / N as f64).sqrt();
-        d1 = (d1 / N as f64).sqrt();
-        let mut h = if d0 < 1e-10 || d1 < 1e-10 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        h = h.min(h_max);
-        let mut y1 = [0.0; N];
-        for i in 0..N {
-            y1[i] = self.y[i] + h * self.f[i];
-        }
-        let mut f1 = [0.0; N];
-        rhs(self.t + h, &y1, &mut f1);
-        self.stats.rhs_evals += 1;
-        if f1.iter().any(|v| !v.is_finite()) {
-            return Err(OdeError::NonFinite { t: self.t + h });
-        }
-        let mut d2 = 0.0;
-        for i in 0..N {
-            let sk = atol + rtol * self.y[i].abs();
-            d2 += ((f1[i] - self.f[i]) / sk).powi(2);
-        }
-        d2 = (d2 / N as f64).sqrt() / h;
-        let der = d1.max(d2);
-        let h1 = if der <= 1e-15 {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der).powf(1.0 / 5.0)
-        };
-        Ok((100.0 * h).min(h1).min(h_max))
     }
 
     /// Take one accepted step, never past `t_end`; the last step lands on `t_end` exactly.
@@ -429,6 +348,65 @@ impl<const N: usize> Dopri5<N> {
         }
         (y_new, k, (err / N as f64).sqrt())
     }
+}
+
+/// Hairer's starting-step heuristic (`hinit` of `dopri5`/`dop853`) for a method of order
+/// `order`: from `‖y‖`, `‖f‖` and one explicit-Euler probe of `‖y''‖`, the step with
+/// `h^order · max(‖f‖, ‖y''‖) = 0.01`, at most 100× the first guess and `h_max`.
+pub(crate) fn initial_step<const N: usize, F>(
+    order: i32,
+    settings: &Settings,
+    t: f64,
+    y: &[f64; N],
+    f: &[f64; N],
+    rhs: &mut F,
+    stats: &mut Stats,
+) -> Result<f64, OdeError>
+where
+    F: FnMut(f64, &[f64; N], &mut [f64; N]),
+{
+    let Settings {
+        rtol, atol, h_max, ..
+    } = *settings;
+    let n = N.max(1) as f64;
+    let mut d0 = 0.0;
+    let mut d1 = 0.0;
+    for i in 0..N {
+        let sk = atol + rtol * y[i].abs();
+        d0 += (y[i] / sk).powi(2);
+        d1 += (f[i] / sk).powi(2);
+    }
+    d0 = (d0 / n).sqrt();
+    d1 = (d1 / n).sqrt();
+    let mut h = if d0 < 1e-10 || d1 < 1e-10 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
+    h = h.min(h_max);
+    let mut y1 = [0.0; N];
+    for i in 0..N {
+        y1[i] = y[i] + h * f[i];
+    }
+    let mut f1 = [0.0; N];
+    rhs(t + h, &y1, &mut f1);
+    stats.rhs_evals += 1;
+    if f1.iter().any(|v| !v.is_finite()) {
+        return Err(OdeError::NonFinite { t: t + h });
+    }
+    let mut d2 = 0.0;
+    for i in 0..N {
+        let sk = atol + rtol * y[i].abs();
+        d2 += ((f1[i] - f[i]) / sk).powi(2);
+    }
+    d2 = (d2 / n).sqrt() / h;
+    let der = d1.max(d2);
+    let h1 = if der <= 1e-15 {
+        (h * 1e-3).max(1e-6)
+    } else {
+        (0.01 / der).powf(1.0 / f64::from(order))
+    };
+    Ok((100.0 * h).min(h1).min(h_max))
 }
 
 /// A one-step integrator with dense output, as the flight loop drives it: start, take one
