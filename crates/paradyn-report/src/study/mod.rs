@@ -55,6 +55,53 @@ pub struct StudyResult {
 /// How many failure messages a study keeps.
 pub const MAX_FAILURE_EXAMPLES: usize = 10;
 
+/// The outcome columns of one flight in the sweep and Monte-Carlo tables: `status`, impact
+/// velocity, rate of descent, time of flight, range, each parachute's peak load, the load
+/// factor and `limits_met`.
+pub(crate) fn outcome_columns(chutes: &[String]) -> Vec<String> {
+    let mut cols: Vec<String> = [
+        "status",
+        "impact_velocity_m_s",
+        "descent_rate_m_s",
+        "time_of_flight_s",
+        "range_m",
+    ]
+    .map(String::from)
+    .to_vec();
+    cols.extend(chutes.iter().map(|c| format!("peak_load_{c}_N")));
+    cols.extend(["peak_load_factor_g", "limits_met"].map(String::from));
+    cols
+}
+
+/// The cells of [`outcome_columns`] for a flight that was flown.
+pub(crate) fn outcome_cells(s: &paradyn_sim::Summary, feasible: bool) -> Vec<crate::table::Cell> {
+    use crate::table::Cell;
+    let mut row: Vec<Cell> = vec!["ok".into()];
+    row.extend(
+        [
+            s.impact.velocity,
+            s.impact.descent_rate,
+            s.impact.time,
+            s.impact.range,
+        ]
+        .map(Cell::from),
+    );
+    row.extend(s.parachutes.iter().map(|p| Cell::from(p.peak_load)));
+    row.push(s.peak_load_factor.into());
+    row.push((if feasible { "yes" } else { "no" }).into());
+    row
+}
+
+/// The cells of [`outcome_columns`] for a flight that failed.
+pub(crate) fn failed_cells(chutes: usize) -> Vec<crate::table::Cell> {
+    let mut row = vec![crate::table::Cell::from("failed")];
+    row.resize(
+        outcome_columns(&vec![String::new(); chutes]).len(),
+        crate::table::Cell::Empty,
+    );
+    row
+}
+
 /// What a study function returns before the bookkeeping.
 #[derive(Debug, Default)]
 pub struct Output {

@@ -717,20 +717,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
     // Samples.
     let mut cols: Vec<String> = vec!["sample".into()];
     cols.extend(spec.dispersions.iter().map(|d| d.path.clone()));
-    cols.extend(
-        [
-            "status",
-            "impact_velocity_m_s",
-            "descent_rate_m_s",
-            "time_of_flight_s",
-            "range_m",
-        ]
-        .map(String::from),
-    );
-    for c in &chutes {
-        cols.push(format!("peak_load_{c}_N"));
-    }
-    cols.extend(["peak_load_factor_g", "limits_met"].map(String::from));
+    cols.extend(super::outcome_columns(&chutes));
     if spec.min_height.is_some() {
         cols.push("min_height_m".into());
     }
@@ -748,27 +735,10 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
         let mut err = Cell::Empty;
         match &s.flight {
             Ok((f, e)) => {
-                row.push("ok".into());
-                row.extend(
-                    [
-                        f.impact.velocity,
-                        f.impact.descent_rate,
-                        f.impact.time,
-                        f.impact.range,
-                    ]
-                    .map(Cell::from),
-                );
-                for p in &f.parachutes {
-                    row.push(p.peak_load.into());
-                }
-                row.push(f.peak_load_factor.into());
-                row.push((if e.feasible { "yes" } else { "no" }).into());
+                row.extend(super::outcome_cells(f, e.feasible));
             }
             Err(e) => {
-                row.push("failed".into());
-                for _ in 0..(4 + chutes.len() + 2) {
-                    row.push(Cell::Empty);
-                }
+                row.extend(super::failed_cells(chutes.len()));
                 err = e.as_str().into();
             }
         }

@@ -70,20 +70,8 @@ pub fn run(_batch: &Batch, st: &Study, spec: &SweepSpec, hooks: &Hooks<'_>) -> R
             }
         })
         .collect();
-    cols.extend(
-        [
-            "status",
-            "impact_velocity_m_s",
-            "descent_rate_m_s",
-            "time_of_flight_s",
-            "range_m",
-        ]
-        .map(String::from),
-    );
-    for c in &chutes {
-        cols.push(format!("peak_load_{c}_N"));
-    }
-    cols.extend(["peak_load_factor_g", "limits_met", "violated", "error"].map(String::from));
+    cols.extend(super::outcome_columns(&chutes));
+    cols.extend(["violated", "error"].map(String::from));
     let mut t = Table {
         name: format!("{n}-points"),
         title: format!(
@@ -107,16 +95,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &SweepSpec, hooks: &Hooks<'_>) -> R
                 if e.feasible {
                     feasible_count += 1;
                 }
-                row.push("ok".into());
-                row.push(s.impact.velocity.into());
-                row.push(s.impact.descent_rate.into());
-                row.push(s.impact.time.into());
-                row.push(s.impact.range.into());
-                for c in &s.parachutes {
-                    row.push(c.peak_load.into());
-                }
-                row.push(s.peak_load_factor.into());
-                row.push((if e.feasible { "yes" } else { "no" }).into());
+                row.extend(super::outcome_cells(s, e.feasible));
                 row.push(e.violated().join("; ").into());
                 row.push(Cell::Empty);
             }
@@ -125,10 +104,8 @@ pub fn run(_batch: &Batch, st: &Study, spec: &SweepSpec, hooks: &Hooks<'_>) -> R
                 if examples.len() < MAX_FAILURE_EXAMPLES {
                     examples.push(format!("point {:?}: {msg}", p.values));
                 }
-                row.push("failed".into());
-                for _ in 0..(4 + chutes.len() + 1 + 2) {
-                    row.push(Cell::Empty);
-                }
+                row.extend(super::failed_cells(chutes.len()));
+                row.push(Cell::Empty);
                 row.push(msg.as_str().into());
             }
         }
