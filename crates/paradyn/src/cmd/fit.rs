@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use paradyn_fit::{FitResult, Record, SearchOptions};
-use plotters::prelude::*;
+use paradyn_report::figure::{render, Figure, Rule, Series, Style};
 
 use crate::error::{CliError, Result};
 use crate::output::{self, Format, OutDir};
@@ -196,201 +196,116 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-fn plot_err(e: impl std::fmt::Display) -> CliError {
-    CliError::failed(format!("cannot draw figure: {e}"))
-}
-
 /// Indices of at most PLOT_POINTS evenly spread samples.
 fn thin(n: usize) -> impl Iterator<Item = usize> {
     let step = n.div_ceil(PLOT_POINTS).max(1);
     (0..n).step_by(step)
 }
 
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-        (l.min(v), h.max(v))
-    });
-    if !(lo.is_finite() && hi.is_finite()) {
-        return (0.0, 1.0);
-    }
-    let pad = 0.05 * (hi - lo).max(1e-9);
-    (lo - pad, hi + pad)
+/// Draw a figure with the report's SVG renderer (one drawing code path for every figure).
+fn svg(fig: &Figure) -> Result<String> {
+    render(fig).map_err(|e| CliError::failed(format!("cannot draw figure {}: {e}", fig.name)))
 }
 
+fn dots(label: String, color: usize, points: Vec<(f64, f64)>) -> Series {
+    Series {
+        label,
+        style: Style::Dots,
+        color,
+        points,
+        point_labels: Vec::new(),
+    }
+}
+
+/// Each run's data and fitted curve against time.
 fn figure_runs(r: &FitResult, record: &Record) -> Result<String> {
-    let mut buf = String::new();
-    {
-        let root = SVGBackend::with_string(&mut buf, (900, 600)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let (x0, x1) = range(record.runs.iter().flat_map(|run| run.time.iter().copied()));
-        let (y0, y1) = range(record.runs.iter().flat_map(|run| run.drag_area.iter().copied()));
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "Drag area against time: data and fit (A = {:.3}, B = {:.3}, C = {:.3})",
-                    r.a, r.b, r.c
-                ),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0.max(0.0)..x1, y0..y1)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("time since line stretch t (s)")
-            .y_desc("drag area CdS (m²)")
-            .draw()
-            .map_err(plot_err)?;
-        for (i, (run, fit)) in record.runs.iter().zip(&r.runs).enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(
-                    thin(run.time.len())
-                        .map(|k| Circle::new((run.time[k], run.drag_area[k]), 2, color.filled())),
-                )
-                .map_err(plot_err)?
-                .label(format!("{} data ({:.0} m/s)", run.name, run.velocity))
-                .legend(move |(x, y)| Circle::new((x, y), 3, color.filled()));
-            let tmax = run.time.last().copied().unwrap_or(0.0);
-            let rate = run.rate();
-            let curve = (0..=300).map(|k| {
+    let mut fig = Figure::new(
+        "fit-runs",
+        format!(
+            "Drag area against time: data and fit (A = {:.3}, B = {:.3}, C = {:.3})",
+            r.a, r.b, r.c
+        ),
+        "time since line stretch t (s)",
+        "drag area CdS (m²)",
+    );
+    fig.y_from_zero = true;
+    for (i, (run, fit)) in record.runs.iter().zip(&r.runs).enumerate() {
+        let data = thin(run.time.len())
+            .map(|k| (run.time[k], run.drag_area[k]))
+            .collect();
+        fig = fig.push(dots(
+            format!("{} data ({:.0} m/s)", run.name, run.velocity),
+            i,
+            data,
+        ));
+        let tmax = run.time.last().copied().unwrap_or(0.0);
+        let rate = run.rate();
+        let curve = (0..=300)
+            .map(|k| {
                 let t = tmax * f64::from(k) / 300.0;
                 (
                     t,
                     fit.full_drag_area * paradyn_sim::filling::s_star(r.a, r.b, t * rate / r.c),
                 )
-            });
-            chart
-                .draw_series(LineSeries::new(curve, color.stroke_width(2)))
-                .map_err(plot_err)?
-                .label(format!("{} fit", run.name))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_err)?;
-        root.present().map_err(plot_err)?;
-    }
-    Ok(buf)
-}
-
-fn figure_collapse(r: &FitResult, record: &Record) -> Result<String> {
-    let mut buf = String::new();
-    {
-        let root = SVGBackend::with_string(&mut buf, (900, 600)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let pts: Vec<Vec<(f64, f64)>> = record
-            .runs
-            .iter()
-            .zip(&r.runs)
-            .map(|(run, fit)| {
-                let rate = run.rate();
-                thin(run.time.len())
-                    .map(|k| (run.time[k] * rate / r.c, run.drag_area[k] / fit.full_drag_area))
-                    .collect()
             })
             .collect();
-        let (x0, x1) = range(pts.iter().flatten().map(|p| p.0));
-        let (y0, y1) = range(pts.iter().flatten().map(|p| p.1).chain([0.0, 1.0]));
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "All runs collapsed: CdS/(CdS)₀ against τ = t·V/(C√S)",
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0.max(0.0)..x1, y0..y1)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("dimensionless time τ (–)")
-            .y_desc("area ratio S* = CdS/(CdS)₀ (–)")
-            .draw()
-            .map_err(plot_err)?;
-        for (i, (run, p)) in record.runs.iter().zip(&pts).enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(p.iter().map(|&xy| Circle::new(xy, 2, color.filled())))
-                .map_err(plot_err)?
-                .label(format!("{} ({:.0} m/s)", run.name, run.velocity))
-                .legend(move |(x, y)| Circle::new((x, y), 3, color.filled()));
-        }
-        let top = x1.max(1.0);
-        let curve = (0..=400).map(|k| {
-            let tau = top * f64::from(k) / 400.0;
-            (tau, paradyn_sim::filling::s_star(r.a, r.b, tau))
-        });
-        chart
-            .draw_series(LineSeries::new(curve, BLACK.stroke_width(2)))
-            .map_err(plot_err)?
-            .label(format!("S*(τ), A = {:.3}, B = {:.3}", r.a, r.b))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_err)?;
-        root.present().map_err(plot_err)?;
+        fig = fig.line(&format!("{} fit", run.name), i, curve);
     }
-    Ok(buf)
+    svg(&fig)
 }
 
+/// All runs collapsed onto S*(τ).
+fn figure_collapse(r: &FitResult, record: &Record) -> Result<String> {
+    let mut fig = Figure::new(
+        "fit-collapse",
+        "All runs collapsed: CdS/(CdS)₀ against τ = t·V/(C√S)",
+        "dimensionless time τ (–)",
+        "area ratio S* = CdS/(CdS)₀ (–)",
+    );
+    fig.y_from_zero = true;
+    let mut top: f64 = 1.0;
+    for (i, (run, fit)) in record.runs.iter().zip(&r.runs).enumerate() {
+        let rate = run.rate();
+        let pts: Vec<(f64, f64)> = thin(run.time.len())
+            .map(|k| (run.time[k] * rate / r.c, run.drag_area[k] / fit.full_drag_area))
+            .collect();
+        top = pts.iter().fold(top, |m, p| m.max(p.0));
+        fig = fig.push(dots(format!("{} ({:.0} m/s)", run.name, run.velocity), i, pts));
+    }
+    let curve = (0..=400)
+        .map(|k| {
+            let tau = top * f64::from(k) / 400.0;
+            (tau, paradyn_sim::filling::s_star(r.a, r.b, tau))
+        })
+        .collect();
+    // Colour 7 is black in the report's palette.
+    fig = fig.line(&format!("S*(τ), A = {:.3}, B = {:.3}", r.a, r.b), 7, curve);
+    svg(&fig)
+}
+
+/// Residuals against τ, per run.
 fn figure_residuals(r: &FitResult, record: &Record) -> Result<String> {
     let res = r.residuals(record);
-    let mut buf = String::new();
-    {
-        let root = SVGBackend::with_string(&mut buf, (900, 500)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let (x0, x1) = range(res.iter().map(|p| p.tau));
-        let (y0, y1) = range(res.iter().map(|p| p.residual).chain([0.0]));
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("Residuals (overall rms {:.4} m², R² = {:.5})", r.rms, r.r_squared),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0.max(0.0)..x1, y0..y1)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("dimensionless time τ (–)")
-            .y_desc("residual CdS − fit (m²)")
-            .draw()
-            .map_err(plot_err)?;
-        let mut start = 0;
-        for (i, run) in record.runs.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            let n = run.time.len();
-            let rows = &res[start..start + n];
-            start += n;
-            chart
-                .draw_series(thin(n).map(|k| Circle::new((rows[k].tau, rows[k].residual), 2, color.filled())))
-                .map_err(plot_err)?
-                .label(run.name.clone())
-                .legend(move |(x, y)| Circle::new((x, y), 3, color.filled()));
-        }
-        chart
-            .draw_series(LineSeries::new([(x0.max(0.0), 0.0), (x1, 0.0)], BLACK))
-            .map_err(plot_err)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_err)?;
-        root.present().map_err(plot_err)?;
+    let mut fig = Figure::new(
+        "fit-residuals",
+        format!("Residuals (overall rms {:.4} m², R² = {:.5})", r.rms, r.r_squared),
+        "dimensionless time τ (–)",
+        "residual CdS − fit (m²)",
+    );
+    fig.y_rules.push(Rule {
+        at: 0.0,
+        label: String::new(),
+    });
+    let mut start = 0;
+    for (i, run) in record.runs.iter().enumerate() {
+        let n = run.time.len();
+        let rows = &res[start..start + n];
+        start += n;
+        fig = fig.push(dots(
+            run.name.clone(),
+            i,
+            thin(n).map(|k| (rows[k].tau, rows[k].residual)).collect(),
+        ));
     }
-    Ok(buf)
+    svg(&fig)
 }
