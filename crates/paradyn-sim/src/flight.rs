@@ -704,9 +704,8 @@ impl<'a> Sim<'a> {
         self.note_stage();
         let mut last_event_names: Vec<String> = self.fired_now();
         let mut stop = Stop::Breakpoint;
-        let mut prev_h_hint: Option<f64> = None;
-        let _ = &mut prev_h_hint;
-        for _piece in 0..10_000_000usize {
+        // Every piece takes at least one accepted step, so the step limit bounds the pieces.
+        for _piece in 0..=m.solver.max_steps {
             let cfg = self.config();
             let env = self.env();
             let mut aux = self.new_aux();

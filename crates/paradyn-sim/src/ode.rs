@@ -218,13 +218,15 @@ impl<const N: usize> Dopri5<N> {
         const FAC_MAX: f64 = 10.0;
         const BETA: f64 = 0.04; // PI control (Hairer: 0.04 for dopri5)
         const EXPO: f64 = 0.2 - BETA * 0.75;
-        let Settings {
-            rtol,
-            atol,
-            h_max,
-            h_min_rel,
-        } = self.settings;
+        let Settings { h_max, h_min_rel, .. } = self.settings;
         let mut reject = false;
+        if t_end <= self.t {
+            // Nothing to integrate: a zero-length step would divide by zero in the interpolant.
+            return Err(OdeError::StepSizeTooSmall {
+                t: self.t,
+                h: t_end - self.t,
+            });
+        }
         loop {
             let remaining = t_end - self.t;
             let mut h = self.h.min(h_max).min(remaining);
@@ -250,8 +252,6 @@ impl<const N: usize> Dopri5<N> {
                 }
                 continue;
             }
-            let _ = atol;
-            let _ = rtol;
             if err <= 1.0 {
                 // fac = err^EXPO / err_old^BETA, in logarithms: one ln and one exp per step.
                 let ln_err = err.max(1e-300).ln();
@@ -854,6 +854,20 @@ mod tests {
         // A non-parabolic peak still converges.
         let (x, _) = maximize(|x: f64| (-(x - 0.7).abs()).exp(), 0.0, 1.0, 1e-9, 200);
         assert!((x - 0.7).abs() < 1e-8);
+    }
+
+    #[test]
+    fn a_step_to_the_present_is_an_error() {
+        let mut rhs = osc;
+        let mut s = Dopri5::new(Settings::default(), 1.0, [0.0, 1.0], &mut rhs).unwrap();
+        assert!(matches!(
+            s.step(1.0, &mut rhs),
+            Err(OdeError::StepSizeTooSmall { .. })
+        ));
+        assert!(matches!(
+            s.step(0.5, &mut rhs),
+            Err(OdeError::StepSizeTooSmall { .. })
+        ));
     }
 
     #[test]
