@@ -21,10 +21,21 @@
 //! `1 ≤ B ≤ b_max`, `c_lo ≤ C ≤ c_hi`, `|A| ≤ a_limit`. The reported (CdS)₀ are re-solved at
 //! the optimum as a clarabel QP (`D ≥ 0`), a check on the closed form.
 //!
+//! # Uncertainty
+//! `confidence_95` holds profile-likelihood intervals ([`profile`]): for each of A, B, C the
+//! values where the RSS minimised over all other parameters stays below
+//! `RSS_min·(1 + F₁,ₙ₋ₚ,₀.₉₅/(N − p))`. `confidence_95_wald` keeps the Jacobian intervals
+//! `±t·σ` ([`stats`]: the larger of classical and sandwich variance, widened for residual
+//! autocorrelation). A side of a profile interval that reaches the search bound is reported
+//! as open (`confidence_95_method`); if a profile fails, that constant gets its Jacobian
+//! interval and the verdict says so. When the best τ² curve is inside the 95 % region
+//! (A and B interchangeable) both intervals of A and B are the whole search range.
+//!
 //! Pure: no files, no printing. [`record::parse_csv`] reads any `std::io::Read`.
 pub mod config_edit;
 pub mod error;
 pub mod inner;
+pub mod profile;
 pub mod qp;
 pub mod record;
 pub mod search;
@@ -100,7 +111,15 @@ pub struct FitResult {
     pub samples: usize,
     /// Number of fitted parameters (3 + fitted (CdS)₀).
     pub parameters: usize,
+    /// 95 % profile-likelihood intervals ([`profile`]); a constant whose profile failed
+    /// gets its Jacobian interval instead (see `confidence_95_method` and the verdict).
     pub confidence_95: Intervals,
+    /// How each of A, B, C's `confidence_95` was obtained: `"profile"`, `"profile (open to
+    /// the search bound)"`, `"degenerate (τ² family: whole search range)"` or `"wald
+    /// (profile failed)"`.
+    pub confidence_95_method: [&'static str; 3],
+    /// 95 % Jacobian (Wald) intervals `±t·σ` ([`stats`]), kept for comparison.
+    pub confidence_95_wald: Intervals,
     /// Standard errors of A, B, C.
     pub standard_error: [f64; 3],
     /// Correlation matrix of A, B, C.
@@ -236,6 +255,7 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
     let a_box = (-opts.a_limit, opts.a_limit);
     let (mut ci_a, mut clip_a) = clip(a, se[0], a_box.0, a_box.1);
     let (mut ci_b, mut clip_b) = clip(b, se[1], 1.0, opts.b_max);
+    // (the Jacobian intervals above are `confidence_95_wald`; profiles come below)
     let (ci_c, clip_c) = clip(c, se[2], 0.0, f64::INFINITY);
 
     // The Jacobian sees one point of the optimum; the family has a whole curve of equal
@@ -259,6 +279,86 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         clip_a = true;
         clip_b = true;
     }
+    let wald = Intervals {
+        a: ci_a,
+        b: ci_b,
+        c: ci_c,
+    };
+
+    // Profile-likelihood intervals (the reported ones); the Jacobian ones are the fallback.
+    let mut corr3 = [[0.0; 3]; 3];
+    for (i, row) in corr3.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = cov.corr[(i, j)];
+        }
+    }
+    let setup = profile::Setup {
+        data: &full,
+        grid: &grid,
+        a_limit: opts.a_limit,
+        b_box: (1.0, opts.b_max),
+        ln_c_box: (c_lo.ln(), c_hi.ln()),
+        opt: [a, b, c.ln()],
+        se: [se[0], se[1], se[2] / c],
+        corr: corr3,
+        rss_min: best.rss,
+        delta: best.rss * t * t / cov.dof as f64,
+        solved: std::cell::RefCell::new(vec![(a, nalgebra::Vector2::new(b, c.ln()))]),
+    };
+    let mut methods = ["profile"; 3];
+    let mut notes = Vec::new();
+    let mut cis = [ci_a, ci_b, ci_c];
+    let mut clipped = [clip_a, clip_b, clip_c];
+    let bounds = [a_box, (1.0, opts.b_max), (c_lo.ln(), c_hi.ln())];
+    // The upper side of A (a two-variable re-optimisation at each point, often along the
+    // physical limit) on its own thread; the lower side of A, B and C here.
+    let results: [Option<Result<profile::Profile, FitError>>; 3] = std::thread::scope(|scope| {
+        let skip = |k: usize| k < 2 && tau2_consistent;
+        let setup_a = setup.clone();
+        let a_upper = scope.spawn(move || (!skip(0)).then(|| setup_a.endpoint(0, 1.0, bounds[0].1)));
+        let a_lower = (!skip(0)).then(|| setup.endpoint(0, -1.0, bounds[0].0));
+        let rb = (!skip(1)).then(|| setup.interval(1, bounds[1]));
+        let rc = Some(setup.interval(2, bounds[2]));
+        let a_upper = a_upper.join().unwrap_or_else(|_| {
+            Some(Err(FitError::Optimiser {
+                stage: "profile interval of A".into(),
+                message: "the profiling thread panicked".into(),
+            }))
+        });
+        let ra = match (a_lower, a_upper) {
+            (Some(lo), Some(hi)) => Some(lo.and_then(|lo| hi.map(|hi| profile::Profile::from_sides(lo, hi)))),
+            _ => None,
+        };
+        [ra, rb, rc]
+    });
+    for (k, pr) in results.into_iter().enumerate() {
+        let Some(pr) = pr else {
+            methods[k] = "degenerate (τ² family: whole search range)";
+            continue;
+        };
+        match pr {
+            Ok(p) => {
+                cis[k] = if k == 2 {
+                    [p.interval[0].exp(), p.interval[1].exp()]
+                } else {
+                    p.interval
+                };
+                clipped[k] = p.open[0] || p.open[1];
+                if clipped[k] {
+                    methods[k] = "profile (open to the search bound)";
+                }
+            }
+            Err(e) => {
+                methods[k] = "wald (profile failed)";
+                notes.push(format!(
+                    "the profile-likelihood interval of {} could not be found ({e}); its Jacobian (Wald) interval is reported instead",
+                    ["A", "B", "C"][k]
+                ));
+            }
+        }
+    }
+    let [ci_a, ci_b, ci_c] = cis;
+    let [clip_a, clip_b, clip_c] = clipped;
 
     // Per-run and overall quality.
     let mut runs = Vec::with_capacity(record.runs.len());
@@ -330,6 +430,8 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
             b: ci_b,
             c: ci_c,
         },
+        confidence_95_method: methods,
+        confidence_95_wald: wald,
         standard_error: [se[0], se[1], se[2]],
         correlation,
         residual_autocorrelation: cov.rho,
@@ -352,6 +454,7 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         cov.conditioning,
         tau2_consistent,
     );
+    result.verdict.extend(notes);
     Ok(result)
 }
 

@@ -113,7 +113,7 @@ impl CostFunction for Outer<'_> {
     }
 }
 
-fn check(error: &RefCell<Option<FitError>>) -> Result<(), FitError> {
+pub(crate) fn check(error: &RefCell<Option<FitError>>) -> Result<(), FitError> {
     match error.borrow_mut().take() {
         Some(e) => Err(e),
         None => Ok(()),
@@ -170,7 +170,7 @@ pub fn search(
     for &(i, j) in &starts {
         let x0 = Vector2::new(bs[i], bounds.ln_c.0 + c_step * j as f64);
         let step = Vector2::new(0.25, 0.5 * c_step);
-        let (x, f) = nelder_mead(outer(full), x0, step, opts.max_iters, &error)?;
+        let (x, f) = nelder_mead(outer(full), x0, step, opts.max_iters, 1e-15, &error)?;
         if best.as_ref().is_none_or(|b| f < b.1) {
             best = Some((x, f));
         }
@@ -185,7 +185,7 @@ pub fn search(
     for k in 0..opts.max_restarts {
         let scale = 0.02 / (1u32 << k.min(20)) as f64;
         let step = Vector2::new(scale, 0.5 * scale);
-        let (xn, fnew) = nelder_mead(outer(full), x, step, opts.max_iters, &error)?;
+        let (xn, fnew) = nelder_mead(outer(full), x, step, opts.max_iters, 1e-15, &error)?;
         let gain = f - fnew;
         if fnew < f {
             (x, f) = (xn, fnew);
@@ -211,13 +211,19 @@ pub fn search(
     })
 }
 
-fn nelder_mead(
-    problem: Outer<'_>,
+/// Nelder–Mead (argmin) from `x0` with the simplex `x0`, `x0 + step` along each axis; also
+/// used by [`crate::profile`] for the (B, C) re-optimisation at fixed A.
+pub(crate) fn nelder_mead<P>(
+    problem: P,
     x0: Vector2<f64>,
     step: Vector2<f64>,
     max_iters: u64,
+    sd_tolerance: f64,
     error: &RefCell<Option<FitError>>,
-) -> Result<(Vector2<f64>, f64), FitError> {
+) -> Result<(Vector2<f64>, f64), FitError>
+where
+    P: CostFunction<Param = Vector2<f64>, Output = f64>,
+{
     let simplex = vec![
         x0,
         x0 + Vector2::new(step[0], 0.0),
@@ -228,7 +234,7 @@ fn nelder_mead(
         message: e.to_string(),
     };
     let solver = NelderMead::new(simplex)
-        .with_sd_tolerance(1e-15)
+        .with_sd_tolerance(sd_tolerance)
         .map_err(optimiser)?;
     let res = Executor::new(problem, solver)
         .configure(|s| s.max_iters(max_iters))

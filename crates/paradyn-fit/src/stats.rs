@@ -1,4 +1,6 @@
-//! Uncertainty of the fitted constants: covariance from the Jacobian at the optimum.
+//! Uncertainty of the fitted constants: covariance from the Jacobian at the optimum (the
+//! standard errors, correlations and `confidence_95_wald`; the reported `confidence_95` are
+//! the profile intervals of [`crate::profile`]).
 //!
 //! Parameters: A, B, C and every fitted (CdS)₀. The covariance is the larger (per
 //! parameter) of the classical `s²(JᵀJ)⁻¹` and the heteroscedasticity-robust sandwich

@@ -15,22 +15,28 @@ fn full_of(r: &FitResult) -> Vec<f64> {
     r.runs.iter().map(|x| x.full_drag_area).collect()
 }
 
+/// The 95 % intervals are calibrated (tests/coverage.rs), so of these 27 (record, constant)
+/// pairs about 1.4 are expected outside; more than 4 would be a defect (probability about
+/// 1 % for calibrated intervals). With these seeds there is one: B of (1, 3, 2) seed 2,
+/// where a fine scan over C confirms RSS_p(B = 3) is above the F bound (the Jacobian
+/// interval, wider for B, contains it). Every interval must contain its estimate.
 #[test]
 fn recovers_known_constants_at_several_speeds() {
     let speeds = [20.0, 30.0, 40.0, 50.0, 60.0];
+    let mut misses = Vec::new();
     for &(a, b, c) in &[(1.0, 3.0, 2.0), (0.6, 4.0, 3.0), (1.3, 1.5, 4.0)] {
         for seed in [1u64, 2, 3] {
             let specs = synth::drag_chute_runs(&speeds, 120, 1.4, 0.3);
             let rec = synth::record(&specs, a, b, c, seed, false);
             let r = run_fit(&rec);
             let ci = r.confidence_95;
-            assert!(
-                inside(ci.a, a) && inside(ci.b, b) && inside(ci.c, c),
-                "true ({a},{b},{c}) outside {ci:?} (fit {} {} {})",
-                r.a,
-                r.b,
-                r.c
-            );
+            for (name, ci, v, est) in [("A", ci.a, a, r.a), ("B", ci.b, b, r.b), ("C", ci.c, c, r.c)] {
+                assert!(inside(ci, est), "{name}: estimate {est} outside {ci:?}");
+                if !inside(ci, v) {
+                    misses.push(format!("({a},{b},{c}) seed {seed}: {name} = {v} outside {ci:?}"));
+                }
+            }
+            assert_eq!(r.confidence_95_method, ["profile"; 3], "{:?}", r.verdict);
             assert!((r.c - c).abs() < 0.02 * c, "C {} vs {c}", r.c);
             assert!((r.b - b).abs() < 0.15 * b, "B {} vs {b}", r.b);
             assert!(r.identifiable, "{:?}", r.verdict);
@@ -52,6 +58,7 @@ fn recovers_known_constants_at_several_speeds() {
             assert!((r.rms - 0.3).abs() < 0.05, "rms {}", r.rms);
         }
     }
+    assert!(misses.len() <= 4, "{misses:#?}");
 }
 
 #[test]

@@ -125,15 +125,51 @@ fn text_report(file: &str, r: &FitResult) -> String {
         r.parameters
     );
     let _ = writeln!(s);
-    let _ = writeln!(s, "constant      value     95 % interval           std. error");
+    let _ = writeln!(
+        s,
+        "constant      value     95 % interval (profile)  95 % (Jacobian/Wald)    std. error"
+    );
     let rows = [
-        ("A", r.a, r.confidence_95.a, r.standard_error[0]),
-        ("B", r.b, r.confidence_95.b, r.standard_error[1]),
-        ("C", r.c, r.confidence_95.c, r.standard_error[2]),
+        (
+            "A",
+            r.a,
+            r.confidence_95.a,
+            r.confidence_95_wald.a,
+            r.standard_error[0],
+        ),
+        (
+            "B",
+            r.b,
+            r.confidence_95.b,
+            r.confidence_95_wald.b,
+            r.standard_error[1],
+        ),
+        (
+            "C",
+            r.c,
+            r.confidence_95.c,
+            r.confidence_95_wald.c,
+            r.standard_error[2],
+        ),
     ];
-    for (n, v, ci, se) in rows {
-        let _ = writeln!(s, "{n:<8} {v:>10.4}     {:<22}  {se:.4}", interval(ci));
+    for (k, (n, v, ci, wald, se)) in rows.into_iter().enumerate() {
+        let method = r.confidence_95_method[k];
+        let note = if method == "profile" {
+            String::new()
+        } else {
+            format!("  ({method})")
+        };
+        let _ = writeln!(
+            s,
+            "{n:<8} {v:>10.4}     {:<24} {:<22}  {se:.4}{note}",
+            interval(ci),
+            interval(wald)
+        );
     }
+    let _ = writeln!(
+        s,
+        "(profile: RSS over the other parameters within the F-test bound; Jacobian: ±t·σ)"
+    );
     let _ = writeln!(s);
     let _ = writeln!(s, "correlation      A        B        C");
     for (i, n) in ["A", "B", "C"].iter().enumerate() {
