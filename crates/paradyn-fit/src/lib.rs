@@ -22,14 +22,19 @@
 //! the optimum as a clarabel QP (`D ≥ 0`), a check on the closed form.
 //!
 //! # Uncertainty
-//! `confidence_95` holds profile-likelihood intervals ([`profile`]): for each of A, B, C the
-//! values where the RSS minimised over all other parameters stays below
-//! `RSS_min·(1 + F₁,ₙ₋ₚ,₀.₉₅/(N − p))`. `confidence_95_wald` keeps the Jacobian intervals
-//! `±t·σ` ([`stats`]: the larger of classical and sandwich variance, widened for residual
-//! autocorrelation). A side of a profile interval that reaches the search bound is reported
-//! as open (`confidence_95_method`); if a profile fails, that constant gets its Jacobian
-//! interval and the verdict says so. When the best τ² curve is inside the 95 % region
-//! (A and B interchangeable) both intervals of A and B are the whole search range.
+//! `confidence_95` is the hull of two 95 % intervals, both reported too:
+//! `confidence_95_profile`, the profile-likelihood interval ([`profile`]: the values of each
+//! constant where the RSS minimised over all other parameters stays below
+//! `RSS_min·(1 + F₁,ₙ₋ₚ,₀.₉₅/(N − p))`), and `confidence_95_wald`, the Jacobian interval `±t·σ`
+//! ([`stats`]: the larger of classical and sandwich variance, widened for residual
+//! autocorrelation). The hull is a conservative choice made on evidence: over 1000 synthetic
+//! records per case (tests/coverage.rs) the Wald interval under-covers A where A and B trade
+//! off (93.8 %) and the profile interval under-covers B where the true A sits on its physical
+//! limit (93.7 %); the hull covers at least nominally in every case measured. A side of a
+//! profile that reaches the search bound is reported as open (`confidence_95_method`); if a
+//! profile fails, that constant gets its Jacobian interval and the verdict says so. When the
+//! best τ² curve is inside the 95 % region (A and B interchangeable) the intervals of A and B
+//! are the whole search range.
 //!
 //! Pure: no files, no printing. [`record::parse_csv`] reads any `std::io::Read`.
 pub mod config_edit;
@@ -111,15 +116,18 @@ pub struct FitResult {
     pub samples: usize,
     /// Number of fitted parameters (3 + fitted (CdS)₀).
     pub parameters: usize,
-    /// 95 % profile-likelihood intervals ([`profile`]); a constant whose profile failed
-    /// gets its Jacobian interval instead (see `confidence_95_method` and the verdict).
+    /// The reported 95 % intervals: the hull of the profile-likelihood and the Jacobian
+    /// intervals (module doc); a constant whose profile failed gets its Jacobian interval
+    /// (see `confidence_95_method` and the verdict).
     pub confidence_95: Intervals,
-    /// How each of A, B, C's `confidence_95` was obtained: `"profile"`, `"profile (open to
-    /// the search bound)"`, `"degenerate (τ² family: whole search range)"` or `"wald
-    /// (profile failed)"`.
+    /// How each of A, B, C's `confidence_95` was obtained: `"profile ∪ wald"`, `"profile ∪
+    /// wald (profile open to the search bound)"`, `"degenerate (τ² family: whole search
+    /// range)"` or `"wald (profile failed)"`.
     pub confidence_95_method: [&'static str; 3],
     /// 95 % Jacobian (Wald) intervals `±t·σ` ([`stats`]), kept for comparison.
     pub confidence_95_wald: Intervals,
+    /// The profile-likelihood intervals alone (NaN where no profile was found).
+    pub confidence_95_profile: Intervals,
     /// Standard errors of A, B, C.
     pub standard_error: [f64; 3],
     /// Correlation matrix of A, B, C.
@@ -305,7 +313,8 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         delta: best.rss * t * t / cov.dof as f64,
         solved: std::cell::RefCell::new(vec![(a, nalgebra::Vector2::new(b, c.ln()))]),
     };
-    let mut methods = ["profile"; 3];
+    let mut methods = ["profile ∪ wald"; 3];
+    let mut profiles: [Option<[f64; 2]>; 3] = [None; 3];
     let mut notes = Vec::new();
     let mut cis = [ci_a, ci_b, ci_c];
     let mut clipped = [clip_a, clip_b, clip_c];
@@ -338,14 +347,19 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         };
         match pr {
             Ok(p) => {
-                cis[k] = if k == 2 {
+                let prof = if k == 2 {
                     [p.interval[0].exp(), p.interval[1].exp()]
                 } else {
                     p.interval
                 };
-                clipped[k] = p.open[0] || p.open[1];
-                if clipped[k] {
-                    methods[k] = "profile (open to the search bound)";
+                profiles[k] = Some(prof);
+                // The reported interval is the hull of the profile and the Wald interval:
+                // each alone under-covers in one regime of the coverage experiment
+                // (tests/coverage.rs), the hull in none.
+                cis[k] = [prof[0].min(cis[k][0]), prof[1].max(cis[k][1])];
+                clipped[k] = clipped[k] || p.open[0] || p.open[1];
+                if p.open[0] || p.open[1] {
+                    methods[k] = "profile ∪ wald (profile open to the search bound)";
                 }
             }
             Err(e) => {
@@ -431,6 +445,11 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
             c: ci_c,
         },
         confidence_95_method: methods,
+        confidence_95_profile: Intervals {
+            a: profiles[0].unwrap_or([f64::NAN; 2]),
+            b: profiles[1].unwrap_or([f64::NAN; 2]),
+            c: profiles[2].unwrap_or([f64::NAN; 2]),
+        },
         confidence_95_wald: wald,
         standard_error: [se[0], se[1], se[2]],
         correlation,

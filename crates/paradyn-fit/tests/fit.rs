@@ -15,11 +15,12 @@ fn full_of(r: &FitResult) -> Vec<f64> {
     r.runs.iter().map(|x| x.full_drag_area).collect()
 }
 
-/// The 95 % intervals are calibrated (tests/coverage.rs), so of these 27 (record, constant)
-/// pairs about 1.4 are expected outside; more than 4 would be a defect (probability about
-/// 1 % for calibrated intervals). With these seeds there is one: B of (1, 3, 2) seed 2,
-/// where a fine scan over C confirms RSS_p(B = 3) is above the F bound (the Jacobian
-/// interval, wider for B, contains it). Every interval must contain its estimate.
+/// The reported 95 % intervals cover at or a little above nominal (tests/coverage.rs: 95.7–
+/// 97.7 %), so of these 27 (record, constant) pairs about one is expected outside; more than
+/// 4 would be a defect (probability about 1 % for calibrated intervals). With these seeds
+/// there is none (the profile interval alone misses B of (1, 3, 2) seed 2, where a fine scan
+/// over C confirms RSS_p(B = 3) is above the F bound; the Jacobian interval contains it).
+/// Every interval must contain its estimate.
 #[test]
 fn recovers_known_constants_at_several_speeds() {
     let speeds = [20.0, 30.0, 40.0, 50.0, 60.0];
@@ -36,7 +37,18 @@ fn recovers_known_constants_at_several_speeds() {
                     misses.push(format!("({a},{b},{c}) seed {seed}: {name} = {v} outside {ci:?}"));
                 }
             }
-            assert_eq!(r.confidence_95_method, ["profile"; 3], "{:?}", r.verdict);
+            assert_eq!(r.confidence_95_method, ["profile ∪ wald"; 3], "{:?}", r.verdict);
+            for (hull, p, w) in [
+                (ci.a, r.confidence_95_profile.a, r.confidence_95_wald.a),
+                (ci.b, r.confidence_95_profile.b, r.confidence_95_wald.b),
+                (ci.c, r.confidence_95_profile.c, r.confidence_95_wald.c),
+            ] {
+                assert_eq!(
+                    hull,
+                    [p[0].min(w[0]), p[1].max(w[1])],
+                    "the reported interval is the hull"
+                );
+            }
             assert!((r.c - c).abs() < 0.02 * c, "C {} vs {c}", r.c);
             assert!((r.b - b).abs() < 0.15 * b, "B {} vs {b}", r.b);
             assert!(r.identifiable, "{:?}", r.verdict);

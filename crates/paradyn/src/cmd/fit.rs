@@ -127,13 +127,14 @@ fn text_report(file: &str, r: &FitResult) -> String {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "constant      value     95 % interval (profile)  95 % (Jacobian/Wald)    std. error"
+        "constant      value     95 % interval (reported)  profile                  Jacobian (Wald)          std. error"
     );
     let rows = [
         (
             "A",
             r.a,
             r.confidence_95.a,
+            r.confidence_95_profile.a,
             r.confidence_95_wald.a,
             r.standard_error[0],
         ),
@@ -141,6 +142,7 @@ fn text_report(file: &str, r: &FitResult) -> String {
             "B",
             r.b,
             r.confidence_95.b,
+            r.confidence_95_profile.b,
             r.confidence_95_wald.b,
             r.standard_error[1],
         ),
@@ -148,27 +150,33 @@ fn text_report(file: &str, r: &FitResult) -> String {
             "C",
             r.c,
             r.confidence_95.c,
+            r.confidence_95_profile.c,
             r.confidence_95_wald.c,
             r.standard_error[2],
         ),
     ];
-    for (k, (n, v, ci, wald, se)) in rows.into_iter().enumerate() {
+    for (k, (n, v, ci, prof, wald, se)) in rows.into_iter().enumerate() {
         let method = r.confidence_95_method[k];
-        let note = if method == "profile" {
+        let note = if method == "profile ∪ wald" {
             String::new()
         } else {
             format!("  ({method})")
         };
         let _ = writeln!(
             s,
-            "{n:<8} {v:>10.4}     {:<24} {:<22}  {se:.4}{note}",
+            "{n:<8} {v:>10.4}     {:<25} {:<24} {:<24} {se:.4}{note}",
             interval(ci),
+            if prof[0].is_nan() {
+                "—".to_string()
+            } else {
+                interval(prof)
+            },
             interval(wald)
         );
     }
     let _ = writeln!(
         s,
-        "(profile: RSS over the other parameters within the F-test bound; Jacobian: ±t·σ)"
+        "(reported: the hull of both; profile: RSS over the other parameters within the F-test bound; Jacobian: ±t·σ)"
     );
     let _ = writeln!(s);
     let _ = writeln!(s, "correlation      A        B        C");
