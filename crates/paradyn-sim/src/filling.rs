@@ -52,20 +52,31 @@ pub fn s_star_rate(a: f64, b: f64, tau: f64) -> f64 {
     }
 }
 
-/// `S*` and `dS*/dτ` together, sharing one `powf` (the simulator's hot path).
+/// `B` as a small integer when it is one (the paper's 2 and 3), so that [`polynomial_and_rate`]
+/// can take its power by multiplication.
+pub fn integer_exponent(b: f64) -> Option<i32> {
+    (b == b.round() && (1.0..=16.0).contains(&b)).then_some(b as i32)
+}
+
+/// `S*` and `dS*/dτ` of the polynomial of eq. 13 at `τ` clamped to `[0, 1]`, sharing one
+/// power of `τ`: the simulator's hot path inside a filling piece. At `τ = 1` it gives the
+/// left limit of the rate, `A·B + 2(1 − A)` (the end of filling is a breakpoint, and a load
+/// that jumps there counts its left limit). `b_int` is [`integer_exponent`]`(b)`.
 #[inline]
-pub fn s_star_and_rate(a: f64, b: f64, tau: f64) -> (f64, f64) {
-    if tau <= 0.0 {
-        (0.0, 0.0)
-    } else if tau >= 1.0 {
-        (1.0, 0.0)
-    } else {
-        let p = tau.powf(b - 1.0); // τ^(B−1)
-        (
-            a * p * tau + (1.0 - a) * tau * tau,
-            a * b * p + 2.0 * (1.0 - a) * tau,
-        )
-    }
+pub fn polynomial_and_rate(a: f64, b: f64, b_int: Option<i32>, tau: f64) -> (f64, f64) {
+    let tau = tau.clamp(0.0, 1.0);
+    // τ^(B−1)
+    let p = match b_int.map(|n| n - 1) {
+        Some(0) => 1.0,
+        Some(1) => tau,
+        Some(2) => tau * tau,
+        Some(n) => tau.powi(n),
+        None => tau.powf(b - 1.0),
+    };
+    (
+        a * p * tau + (1.0 - a) * tau * tau,
+        a * b * p + 2.0 * (1.0 - a) * tau,
+    )
 }
 
 #[cfg(test)]
@@ -107,11 +118,30 @@ mod tests {
                     (fd - s_star_rate(a, b, tau)).abs() < 1e-7,
                     "a={a} b={b} tau={tau}"
                 );
-                let (s, r) = s_star_and_rate(a, b, tau);
+                let (s, r) = polynomial_and_rate(a, b, integer_exponent(b), tau);
                 assert!((s - s_star(a, b, tau)).abs() < 1e-15);
                 assert!((r - s_star_rate(a, b, tau)).abs() < 1e-13);
             }
         }
+    }
+
+    #[test]
+    fn polynomial_clamps_and_keeps_the_left_limit_at_full_opening() {
+        for &(a, b) in &[(1.0, 2.0), (1.0, 3.0), (0.6, 1.5), (0.4, 2.5)] {
+            let k = integer_exponent(b);
+            assert_eq!(
+                polynomial_and_rate(a, b, k, -0.1),
+                (0.0, if b == 1.0 { a } else { 0.0 })
+            );
+            let (s, r) = polynomial_and_rate(a, b, k, 1.5);
+            assert!((s - 1.0).abs() < 1e-15);
+            assert!(
+                (r - (a * b + 2.0 * (1.0 - a))).abs() < 1e-14,
+                "left limit of dS*/dτ"
+            );
+        }
+        assert_eq!(integer_exponent(3.0), Some(3));
+        assert_eq!(integer_exponent(2.5), None);
     }
 
     #[test]

@@ -41,7 +41,7 @@ struct Term {
     k: f64,
     a: f64,
     b: f64,
-    /// `B` when it is a small integer (`powi` is faster than `powf`).
+    /// `B` when it is a small integer ([`crate::filling::integer_exponent`]).
     b_int: Option<i32>,
     t_s: f64,
     inv_tf: f64,
@@ -80,18 +80,6 @@ struct Env<'a> {
     atm: &'a Atmosphere,
     wind: &'a Wind,
     calm: bool,
-}
-
-#[inline]
-fn powi_or_f(x: f64, b_int: Option<i32>, b: f64) -> f64 {
-    match b_int {
-        Some(0) => 1.0,
-        Some(1) => x,
-        Some(2) => x * x,
-        Some(3) => x * x * x,
-        Some(n) => x.powi(n),
-        None => x.powf(b),
-    }
 }
 
 /// The right-hand side `(ẋ, ḣ, v̇x, v̇h)` of MODEL.md's equations of motion, filling `aux`.
@@ -191,13 +179,8 @@ fn rhs_impl<const FULL: bool>(
 #[inline(always)]
 fn term_values(term: &Term, t: f64, rho: f64, drho: f64, vh: f64) -> (f64, f64, f64) {
     let (s, ds) = if term.filling {
-        let tau = ((t - term.t_s) * term.inv_tf).clamp(0.0, 1.0);
         // S* = Aτ^B + (1−A)τ², dS*/dτ = A B τ^(B−1) + 2(1−A)τ (eq. 13).
-        let p = powi_or_f(tau, term.b_int.map(|n| n - 1), term.b - 1.0);
-        (
-            term.a * p * tau + (1.0 - term.a) * tau * tau,
-            term.a * term.b * p + 2.0 * (1.0 - term.a) * tau,
-        )
+        crate::filling::polynomial_and_rate(term.a, term.b, term.b_int, (t - term.t_s) * term.inv_tf)
     } else {
         (1.0, 0.0)
     };
@@ -376,11 +359,7 @@ impl<'a> Sim<'a> {
             mass += p.mass;
             if c.fill_started {
                 let b = p.filling.b;
-                let b_int = if b == b.round() && (1.0..=16.0).contains(&b) {
-                    Some(b as i32)
-                } else {
-                    None
-                };
+                let b_int = crate::filling::integer_exponent(b);
                 let t_f = c.t_f.unwrap_or(f64::INFINITY);
                 terms.push(Term {
                     chute: i,
@@ -466,12 +445,11 @@ impl<'a> Sim<'a> {
             fire_list.clear();
             // Fill starts due now.
             let mut started = false;
+            let va = self.air_speed(&self.y);
             for (i, c) in self.chutes.iter_mut().enumerate() {
                 if c.attached && !c.fill_started {
                     if let Some(ts) = c.fill_start {
                         if due(ts, t) {
-                            let (w, _) = self.m.wind.at(self.y[1]);
-                            let va = ((self.y[2] - w).powi(2) + self.y[3].powi(2)).sqrt();
                             if va < 1e-9 {
                                 return Err(Error::ZeroAirspeed {
                                     time: t,

@@ -3,7 +3,6 @@
 //! A quantity is parsed against the dimension its field expects; a unit of another dimension is
 //! an error, and so is a bare number where the dimension is an angle (everyone means degrees,
 //! SI says radians: we make the user say which).
-use std::fmt;
 
 /// The physical dimension a field expects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -283,20 +282,6 @@ pub fn json_kind(v: &serde_json::Value) -> &'static str {
 
 fn fmt_num(v: f64) -> String {
     format!("{v}")
-}
-
-/// A value with its dimension, printed in SI (`"457.2 m"`).
-pub struct Si(pub f64, pub Dimension);
-
-impl fmt::Display for Si {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let u = self.1.si_unit();
-        if u.is_empty() {
-            write!(f, "{}", self.0)
-        } else {
-            write!(f, "{} {u}", self.0)
-        }
-    }
 }
 
 #[cfg(test)]
