@@ -1,8 +1,10 @@
 //! The `paradyn` command line: parses arguments, reads files, writes outputs, maps errors
-//! to exit codes. All physics lives in the library crates.
+//! to exit codes. All physics lives in the library crates. A terminating signal (Ctrl-C,
+//! SIGTERM, SIGHUP) removes the run's staging files first (`files`).
 mod cli;
 mod cmd;
 mod error;
+mod files;
 mod output;
 mod scenario_file;
 
@@ -19,6 +21,11 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    // Ctrl-C, SIGTERM and SIGHUP remove this run's staging files before the process ends.
+    if let Err(e) = files::install_signal_cleanup() {
+        eprintln!("error: cannot install the signal handler: {e}");
+        return ExitCode::from(1);
+    }
     match cmd::run(args) {
         Ok(code) => code,
         Err(e) => {

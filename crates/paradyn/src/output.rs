@@ -4,6 +4,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::{CliError, Result};
+use crate::files::{self, Staged};
 
 /// Text or JSON on stdout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -22,25 +23,21 @@ pub fn print(s: &str) -> Result<()> {
 
 /// An output directory that appears complete or not at all.
 ///
-/// Files are written into a hidden staging directory beside the target; [`OutDir::commit`]
-/// moves them into the target (which must be new or empty) by rename. Dropping an uncommitted
-/// `OutDir` removes the staging directory, so a failed run leaves nothing behind.
+/// Files are written into a hidden staging directory beside the target
+/// (`.NAME.partial-PID`, a [`Staged`] path: removed on error, on drop and on SIGINT/SIGTERM/
+/// SIGHUP); [`OutDir::commit`] renames it onto the target (which must be new or empty).
+/// [`OutDir::create`] runs before the computation: a symbolic link, `.`, a non-empty directory
+/// or an unwritable place is refused then (exit 2), not after.
 pub struct OutDir {
     target: PathBuf,
-    staging: PathBuf,
-    committed: bool,
+    staging: Staged,
 }
 
 impl OutDir {
     /// Check that `target` is new or an empty directory and create the staging directory.
     pub fn create(target: &Path) -> Result<Self> {
+        files::check_out_path(target)?;
         if target.exists() {
-            if !target.is_dir() {
-                return Err(CliError::input(format!(
-                    "--out {}: exists and is not a directory",
-                    target.display()
-                )));
-            }
             let mut entries = fs::read_dir(target)
                 .map_err(|e| CliError::input(format!("--out {}: cannot read: {e}", target.display())))?;
             if entries.next().is_some() {
@@ -54,8 +51,7 @@ impl OutDir {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        fs::create_dir_all(&parent)
-            .map_err(|e| CliError::input(format!("--out {}: cannot create parent: {e}", target.display())))?;
+        fs::create_dir_all(&parent).map_err(|e| files::output_error(&parent, "create the directory", &e))?;
         let name = target
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -64,50 +60,36 @@ impl OutDir {
         if staging.exists() {
             let _ = fs::remove_dir_all(&staging);
         }
-        fs::create_dir_all(&staging)
-            .map_err(|e| CliError::failed(format!("cannot create {}: {e}", staging.display())))?;
+        let (staging, ()) = Staged::create(staging, |p| fs::create_dir(p)).map_err(|e| {
+            files::output_error(target, "create the output (staging) directory beside it", &e)
+        })?;
         Ok(Self {
             target: target.to_path_buf(),
             staging,
-            committed: false,
         })
     }
 
-    /// Path of `name` inside the staging directory (create subdirectories as needed).
-    pub fn path(&self, name: &str) -> Result<PathBuf> {
-        let p = self.staging.join(name);
-        if let Some(dir) = p.parent() {
-            fs::create_dir_all(dir)
-                .map_err(|e| CliError::failed(format!("cannot create {}: {e}", dir.display())))?;
-        }
-        Ok(p)
-    }
-
-    /// Write a whole file into the staging directory.
+    /// Write a whole file into the staging directory (subdirectories as needed), `fsync`ed.
     pub fn write(&self, name: &str, contents: &[u8]) -> Result<()> {
-        let p = self.path(name)?;
-        fs::write(&p, contents).map_err(|e| CliError::failed(format!("cannot write {}: {e}", p.display())))
+        self.staging.with(|dir| {
+            let p = dir.join(name);
+            let res = (|| {
+                if let Some(d) = p.parent() {
+                    fs::create_dir_all(d)?;
+                }
+                let mut f = fs::File::create(&p)?;
+                f.write_all(contents)?;
+                f.sync_all()
+            })();
+            res.map_err(|e| files::output_error(&self.target.join(name), "write", &e))
+        })
     }
 
-    /// Move everything into the target directory.
-    pub fn commit(mut self) -> Result<()> {
-        if self.target.exists() {
-            // Empty (checked at creation): remove it so the rename can take its place.
-            fs::remove_dir(&self.target)
-                .map_err(|e| CliError::failed(format!("cannot replace {}: {e}", self.target.display())))?;
-        }
-        fs::rename(&self.staging, &self.target).map_err(|e| {
-            CliError::failed(format!("cannot move output into {}: {e}", self.target.display()))
-        })?;
-        self.committed = true;
-        Ok(())
-    }
-}
-
-impl Drop for OutDir {
-    fn drop(&mut self) {
-        if !self.committed {
-            let _ = fs::remove_dir_all(&self.staging);
-        }
+    /// Move everything into the target directory (a rename replaces an empty directory).
+    pub fn commit(self) -> Result<()> {
+        let Self { target, staging } = self;
+        staging
+            .persist(&target)
+            .map_err(|e| files::output_error(&target, "move the output into place", &e))
     }
 }

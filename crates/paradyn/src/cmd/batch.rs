@@ -2,8 +2,22 @@
 //!
 //! Files: every study is stored in `OUT/studies/NAME.json` as soon as it finishes, then the
 //! report files are (re)generated. Every file is written to a temporary name in its directory
-//! and renamed into place, so an interrupted run (Ctrl-C) leaves finished studies intact and
-//! never a half-written file; `--resume` reuses the stored studies whose inputs are unchanged.
+//! and renamed into place ([`files::write_atomic`]), so an interrupted run (Ctrl-C, SIGTERM, a
+//! full disk) leaves finished studies intact and neither a half-written nor a temporary file;
+//! `--resume` reuses the stored studies whose inputs are unchanged.
+//!
+//! The output directory belongs to one run at a time and to one batch file:
+//! - `OUT/.paradyn-batch.lock` is locked (`flock`) for the whole run and holds the pid; a
+//!   second run into the same directory exits 2 naming that pid. It is removed at the end
+//!   (after `kill -9` it stays, unlocked, and the next run takes it over).
+//! - `OUT/.paradyn-batch.json` (the [`Manifest`]) is written when the run starts: the batch
+//!   file's canonical path and its FNV-1a digest. `--resume` continues only in a directory
+//!   whose manifest names this batch file (by path, or by content when the file was moved);
+//!   any other non-empty directory is refused before anything in it is touched.
+//!
+//! Checkpoints of unfinished studies (issue 8, item 14) belong under `OUT/studies/` (e.g.
+//! `OUT/studies/NAME.chunks/`), written with [`files::write_atomic`] while the lock is held:
+//! `--resume` keeps everything there, and a run without `--resume` starts in an empty directory.
 use std::fs;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -14,7 +28,7 @@ use paradyn_report::study::{self, StudyResult};
 use paradyn_report::{Batch, BatchFile, Hooks, RunInfo, Status};
 
 use crate::error::{CliError, Result};
-use crate::output;
+use crate::{files, output};
 
 /// Run the studies of a batch file and write a design-review report into a directory.
 #[derive(Debug, clap::Args)]
@@ -35,21 +49,151 @@ pub struct BatchCommand {
     pub strict: bool,
 }
 
-/// Write `contents` to `path` atomically: a temporary file in the same directory, then rename.
+/// Write `contents` to `path` atomically; a failure is exit 2 (the output cannot be written).
 fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    fs::create_dir_all(dir).map_err(|e| CliError::failed(format!("cannot create {}: {e}", dir.display())))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "file".into());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    fs::write(&tmp, contents)
-        .map_err(|e| CliError::failed(format!("cannot write {}: {e}", tmp.display())))?;
-    fs::rename(&tmp, path).map_err(|e| {
-        let _ = fs::remove_file(&tmp);
-        CliError::failed(format!("cannot move {} into place: {e}", path.display()))
-    })
+    fs::create_dir_all(dir).map_err(|e| files::output_error(dir, "create the directory", &e))?;
+    files::write_atomic(path, contents, None).map_err(|e| files::output_error(path, "write", &e))
+}
+
+/// The lock file of a batch output directory.
+const LOCK_FILE: &str = ".paradyn-batch.lock";
+/// The manifest of a batch output directory.
+const MANIFEST_FILE: &str = ".paradyn-batch.json";
+/// What the manifest's `format` says.
+const MANIFEST_FORMAT: &str = "paradyn-batch-run";
+
+/// `OUT/.paradyn-batch.json`: which batch file this directory is a run of.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    /// Always [`MANIFEST_FORMAT`].
+    format: String,
+    /// The version of paradyn that started the run.
+    tool_version: String,
+    /// The batch file's canonical path.
+    batch_file: String,
+    /// FNV-1a of the batch file's text (finds a moved batch file).
+    batch_fnv1a: String,
+}
+
+/// The output directory of a run, locked for as long as this lives.
+struct RunDir {
+    _lock: files::DirLock,
+}
+
+/// What may already be in `out` for this run: nothing (or only a stale lock file), or, with
+/// `--resume`, an earlier run of this batch file. Only reads.
+fn check_contents(out: &Path, resume: bool, this: &Manifest) -> Result<()> {
+    let entries = fs::read_dir(out)
+        .map_err(|e| CliError::input(format!("--out {}: cannot read: {e}", out.display())))?;
+    // Bounded by the directory; only the first few names are looked at.
+    let mut names = Vec::new();
+    for e in entries.take(64) {
+        let e = e.map_err(|e| CliError::input(format!("--out {}: cannot read: {e}", out.display())))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name != LOCK_FILE {
+            names.push(name);
+        }
+    }
+    if names.is_empty() {
+        return Ok(());
+    }
+    if !resume {
+        return Err(CliError::input(format!(
+            "--out {}: directory is not empty (choose a new or empty directory, or pass --resume to continue a run)",
+            out.display()
+        )));
+    }
+    let mpath = out.join(MANIFEST_FILE);
+    let refuse = |why: String| {
+        CliError::input(format!(
+            "--out {}: {why}; --resume continues only a run of this batch file, nothing was changed",
+            out.display()
+        ))
+    };
+    let text = match fs::read_to_string(&mpath) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(refuse(format!(
+                "is not a paradyn batch run (it has no {MANIFEST_FILE})"
+            )))
+        }
+        Err(e) => return Err(refuse(format!("cannot read {}: {e}", mpath.display()))),
+    };
+    let m: Manifest = serde_json::from_str(&text)
+        .ok()
+        .filter(|m: &Manifest| m.format == MANIFEST_FORMAT)
+        .ok_or_else(|| refuse(format!("{} is not a paradyn batch manifest", mpath.display())))?;
+    if m.batch_file != this.batch_file && m.batch_fnv1a != this.batch_fnv1a {
+        return Err(refuse(format!(
+            "is a run of another batch file, {}",
+            m.batch_file
+        )));
+    }
+    Ok(())
+}
+
+/// Remove temporary files left by a killed run (`kill -9`): only the lock holder writes in
+/// the directory, so every such name is stale. Bounded depth.
+fn remove_stale_temporaries(dir: &Path, depth: usize) {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        let name = e.file_name().to_string_lossy().into_owned();
+        match e.file_type() {
+            Ok(t) if t.is_dir() && depth > 0 => remove_stale_temporaries(&p, depth - 1),
+            Ok(t) if t.is_file() && files::is_temp_name(&name) => {
+                let _ = fs::remove_file(&p);
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Take `--out` for this run: checked (new, empty, or with `--resume` a run of this batch
+/// file), locked, the manifest written, `studies/` created. A refusal touches nothing.
+fn open_run_dir(out: &Path, resume: bool, this: &Manifest) -> Result<RunDir> {
+    files::check_out_path(out)?;
+    let held = |pid: Option<u32>| {
+        CliError::input(format!(
+            "--out {}: another paradyn batch run is writing there ({}; lock file {})",
+            out.display(),
+            pid.map_or_else(|| "pid unknown".to_string(), |p| format!("pid {p}")),
+            out.join(LOCK_FILE).display()
+        ))
+    };
+    let lock_path = out.join(LOCK_FILE);
+    let lock_existed = lock_path.exists();
+    if out.exists() {
+        if !lock_path.exists() {
+            // A user's directory must not get even a lock file when it is refused.
+            check_contents(out, resume, this)?;
+        }
+    } else {
+        fs::create_dir_all(out).map_err(|e| files::output_error(out, "create the directory", &e))?;
+    }
+    let mut lock = files::DirLock::try_acquire(&lock_path, true).map_err(|e| match e {
+        files::LockError::Held(pid) => held(pid),
+        files::LockError::Io(e) => files::output_error(&lock_path, "create the lock file", &e),
+    })?;
+    // Under the lock: the authoritative check (another run may have finished meanwhile).
+    if let Err(e) = check_contents(out, resume, this) {
+        if !lock_existed {
+            lock.discard();
+        }
+        return Err(e);
+    }
+    lock.write_pid()
+        .map_err(|e| files::output_error(&lock_path, "write the lock file", &e))?;
+    remove_stale_temporaries(out, 3);
+    let manifest = serde_json::to_vec_pretty(this).map_err(|e| CliError::failed(e.to_string()))?;
+    write_atomic(&out.join(MANIFEST_FILE), &manifest)?;
+    fs::create_dir_all(out.join("studies"))
+        .map_err(|e| files::output_error(&out.join("studies"), "create the directory", &e))?;
+    Ok(RunDir { _lock: lock })
 }
 
 fn lib_err(file: &Path, e: paradyn_report::Error) -> CliError {
@@ -58,30 +202,6 @@ fn lib_err(file: &Path, e: paradyn_report::Error) -> CliError {
     } else {
         CliError::failed(format!("{}: {e}", file.display()))
     }
-}
-
-/// Prepare `--out`: new or empty, or (with --resume) anything.
-fn prepare_out(out: &Path, resume: bool) -> Result<()> {
-    if out.exists() {
-        if !out.is_dir() {
-            return Err(CliError::input(format!(
-                "--out {}: exists and is not a directory",
-                out.display()
-            )));
-        }
-        let non_empty = fs::read_dir(out)
-            .map_err(|e| CliError::input(format!("--out {}: cannot read: {e}", out.display())))?
-            .next()
-            .is_some();
-        if non_empty && !resume {
-            return Err(CliError::input(format!(
-                "--out {}: directory is not empty (choose a new or empty directory, or pass --resume to continue a run)",
-                out.display()
-            )));
-        }
-    }
-    fs::create_dir_all(out.join("studies"))
-        .map_err(|e| CliError::input(format!("--out {}: cannot create: {e}", out.display())))
 }
 
 /// The stored studies of a previous run, for the studies of this batch.
@@ -118,7 +238,16 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
     if c.jobs == Some(0) {
         return Err(CliError::input("--jobs: must be at least 1"));
     }
-    prepare_out(&c.out, c.resume)?;
+    let this = Manifest {
+        format: MANIFEST_FORMAT.to_string(),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        batch_file: fs::canonicalize(&c.config)
+            .unwrap_or_else(|_| c.config.clone())
+            .display()
+            .to_string(),
+        batch_fnv1a: study::fnv1a(&batch_text),
+    };
+    let run_dir = open_run_dir(&c.out, c.resume, &this)?;
     let previous = if c.resume {
         stored(&c.out, &batch)
     } else {
@@ -214,6 +343,7 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
         }
     }
     text.push_str(&format!("report: {}\n", c.out.join("report.html").display()));
+    drop(run_dir);
     output::print(&text)?;
     if any_failure && c.strict {
         return Ok(ExitCode::from(1));

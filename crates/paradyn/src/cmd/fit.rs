@@ -10,6 +10,7 @@ use paradyn_fit::{FitResult, Record, SearchOptions};
 use paradyn_report::figure::{render, Figure, Rule, Series, Style};
 
 use crate::error::{CliError, Result};
+use crate::files;
 use crate::output::{self, Format, OutDir};
 
 /// Fit filling constants A, B, C to wind-tunnel records.
@@ -52,6 +53,9 @@ pub fn run(c: &FitCommand) -> Result<ExitCode> {
                 .map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))?;
             paradyn_fit::config_edit::set_filling(&text, name, 1.0, 2.0, 3.0)
                 .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+            // A read-only or unwritable place is seen now, before the fit.
+            files::probe_writable(&config_target(path)?)
+                .map_err(|e| files::output_error(path, "write the fitted constants", &e))?;
             Some((path.clone(), name.clone(), text))
         }
         _ => None,
@@ -98,16 +102,27 @@ struct JsonOut<'a> {
     fit: &'a FitResult,
 }
 
-/// Temp file beside the target, then rename: the scenario is never half written.
+/// Replace the scenario at `path` atomically (temporary file beside it, `fsync`, rename),
+/// keeping its permissions. A symbolic link is written through: the file it points to is
+/// replaced and the link stays a link.
 fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let name = path
-        .file_name()
-        .map_or_else(|| "scenario".into(), |n| n.to_string_lossy().into_owned());
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    fs::write(&tmp, text).map_err(|e| CliError::failed(format!("cannot write {}: {e}", tmp.display())))?;
-    fs::rename(&tmp, path).map_err(|e| {
-        let _ = fs::remove_file(&tmp);
-        CliError::failed(format!("cannot replace {}: {e}", path.display()))
+    let target = config_target(path)?;
+    let perms = fs::metadata(&target).ok().map(|m| m.permissions());
+    files::write_atomic(&target, text.as_bytes(), perms)
+        .map_err(|e| files::output_error(path, "write the fitted constants", &e))
+}
+
+/// The file `--write-config` really replaces: `path` itself, or the end of its chain of links.
+fn config_target(path: &Path) -> Result<PathBuf> {
+    let is_link = fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+    if !is_link {
+        return Ok(path.to_path_buf());
+    }
+    fs::canonicalize(path).map_err(|e| {
+        CliError::input(format!(
+            "{}: cannot follow the symbolic link: {e}",
+            path.display()
+        ))
     })
 }
 
