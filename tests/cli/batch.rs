@@ -1,8 +1,11 @@
 //! `paradyn batch` tests: small batches of the standard case (debug builds stay fast).
 use std::fs;
 use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 use crate::common::*;
+use crate::files::staging_files;
 
 /// A small batch of the standard case with every study kind.
 fn small_batch(dir: &Path, samples: usize, extra_dispersion: &str) -> String {
@@ -130,12 +133,13 @@ fn batch_writes_every_output_and_agrees_with_simulate_and_design() {
         "--format",
         "json",
     ]);
-    if design.code == 0 {
-        let j = design.json();
-        if let Some(d) = j.pointer("/min_altitude").and_then(|v| v.as_f64()) {
-            assert!((d - h).abs() < 0.05, "design {d} vs batch {h}");
-        }
-    }
+    assert_eq!(design.code, 0, "design: {}", design.stderr);
+    let d = design
+        .json()
+        .pointer("/min_altitude")
+        .and_then(|v| v.as_f64())
+        .unwrap_or_else(|| panic!("design printed no min_altitude: {}", design.stdout));
+    assert!((d - h).abs() < 0.05, "design {d} vs batch {h}");
     let mh = &study(&s, "mc")["summary"]["min_height"];
     assert!((mh["nominal_m"].as_f64().unwrap() - h).abs() < 0.6, "{mh}");
 }
@@ -273,4 +277,182 @@ fn report_renders_in_headless_chromium() {
     let stdout = String::from_utf8_lossy(&r.stdout);
     eprint!("{stderr}");
     assert!(r.status.success(), "browser test failed:\n{stdout}\n{stderr}");
+}
+
+/// Every file under `dir` (hidden ones too) with its bytes.
+fn tree(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p.clone());
+                v.push((p.display().to_string(), Vec::new()));
+            } else {
+                v.push((p.display().to_string(), fs::read(&p).unwrap()));
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn resume_refuses_a_directory_that_is_not_a_run_of_this_batch() {
+    let dir = scratch("batch-resume-foreign");
+    let b = small_batch(&dir, 4, "");
+    // A user's directory with files named like the batch's outputs.
+    let user = dir.join("user");
+    fs::create_dir_all(user.join("data")).unwrap();
+    fs::write(user.join("summary.json"), "{\"mine\": true}\n").unwrap();
+    fs::write(user.join("report.md"), "# my notes\n").unwrap();
+    fs::write(user.join("data/alt-points.csv"), "a,b\n1,2\n").unwrap();
+    let before = tree(&user);
+    let r = paradyn(&["batch", &b, "--out", user.to_str().unwrap(), "--resume"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("not a paradyn batch run") && r.stderr.contains(".paradyn-batch.json"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(tree(&user), before, "the user's directory is byte-identical");
+
+    // A run of another batch file (another path and other contents) is refused by name.
+    let other_dir = dir.join("other");
+    fs::create_dir(&other_dir).unwrap();
+    let other = write(
+        &other_dir,
+        "other.json",
+        &format!(
+            r#"{{"scenario": {:?}, "studies": [{{"name": "flight", "kind": "flight"}}]}}"#,
+            root().join("configs/sirac.json")
+        ),
+    );
+    let out = dir.join("out");
+    paradyn(&["batch", &other, "--out", out.to_str().unwrap()]).ok();
+    let manifest: serde_json::Value = serde_json::from_str(&read(&out.join(".paradyn-batch.json"))).unwrap();
+    assert_eq!(
+        Path::new(manifest["batch_file"].as_str().unwrap()),
+        Path::new(&other).canonicalize().unwrap()
+    );
+    let before = tree(&out);
+    let r = paradyn(&["batch", &b, "--out", out.to_str().unwrap(), "--resume"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("another batch file") && r.stderr.contains("other.json"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(tree(&out), before, "the other run is untouched");
+
+    // The same batch file moved elsewhere (same contents) may resume its run.
+    let moved = write(&dir, "moved.json", &read(Path::new(&other)));
+    let r = paradyn(&["batch", &moved, "--out", out.to_str().unwrap(), "--resume"]).ok();
+    assert!(r.stdout.contains("(reused)"), "{}", r.stdout);
+    assert!(
+        !out.join(".paradyn-batch.lock").exists(),
+        "the lock file is removed at the end"
+    );
+}
+
+/// A batch that runs for minutes in a debug build (a 200 000-sample Monte Carlo on one
+/// thread) after a quick flight study.
+fn slow_batch(dir: &Path) -> String {
+    let sirac = root().join("configs/sirac.json");
+    write(
+        dir,
+        "slow.json",
+        &format!(
+            r#"{{"scenario": {sirac:?}, "studies": [
+  {{"name": "flight", "kind": "flight"}},
+  {{"name": "mc", "kind": "monte-carlo", "samples": 200000, "seed": 1,
+    "dispersions": [{{"path": "store.mass", "distribution": "normal", "sd": "1 %"}}]}}]}}"#
+        ),
+    )
+}
+
+fn spawn_batch(batch: &str, out: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_paradyn"))
+        .args(["batch", batch, "--out", out.to_str().unwrap(), "--jobs", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// Wait (bounded) until `path` exists while `child` runs.
+fn wait_for(child: &mut Child, path: &Path) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the batch ended before {} appeared",
+            path.display()
+        );
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no {}",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_second_run_into_a_locked_out_exits_2_naming_the_pid_and_sigterm_cleans_up() {
+    let dir = scratch("batch-lock");
+    let b = slow_batch(&dir);
+    let out = dir.join("out");
+    let mut first = spawn_batch(&b, &out);
+    // The first run holds the lock once its manifest is written; the flight study is stored
+    // while the Monte Carlo runs.
+    wait_for(&mut first, &out.join("studies/flight.json"));
+    let lock = read(&out.join(".paradyn-batch.lock"));
+    assert_eq!(lock.trim(), first.id().to_string());
+    let before = tree(&out);
+    for resume in [false, true] {
+        let mut args = vec!["batch", &b, "--out", out.to_str().unwrap()];
+        if resume {
+            args.push("--resume");
+        }
+        let second = paradyn(&args);
+        assert_eq!(second.code, 2, "{}", second.stderr);
+        assert!(
+            second.stderr.contains(&format!("pid {}", first.id())),
+            "{}",
+            second.stderr
+        );
+    }
+    assert!(first.try_wait().unwrap().is_none(), "the first run goes on");
+    assert_eq!(tree(&out), before, "the second runs touched nothing");
+    // SIGTERM: the first run ends by the signal and leaves no staging file and no lock file;
+    // the finished study and the manifest stay for --resume.
+    let kill = Command::new("kill")
+        .args(["-TERM", &first.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = first.wait().unwrap();
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(15), "{status:?}");
+    assert_eq!(staging_files(&out), Vec::<String>::new());
+    assert!(!out.join(".paradyn-batch.lock").exists());
+    assert!(out.join("studies/flight.json").is_file() && out.join(".paradyn-batch.json").is_file());
+}
+
+#[test]
+fn batch_out_as_a_symlink_is_refused() {
+    let dir = scratch("batch-out-link");
+    let b = small_batch(&dir, 4, "");
+    fs::create_dir(dir.join("real")).unwrap();
+    std::os::unix::fs::symlink(dir.join("real"), dir.join("link")).unwrap();
+    for extra in [None, Some("--resume")] {
+        let mut args = vec!["batch", &b, "--out", "link"];
+        args.extend(extra);
+        let r = paradyn_in(&dir, &args);
+        assert_eq!(r.code, 2, "{}", r.stderr);
+        assert!(r.stderr.contains("symbolic link"), "{}", r.stderr);
+        assert_eq!(fs::read_dir(dir.join("real")).unwrap().count(), 0);
+    }
 }

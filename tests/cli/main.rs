@@ -3,5 +3,6 @@
 mod batch;
 mod common;
 mod design;
+mod files;
 mod fit;
 mod simulate;

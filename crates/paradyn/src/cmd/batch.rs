@@ -267,7 +267,7 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let write_errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let write_errors: Mutex<Vec<CliError>> = Mutex::new(Vec::new());
     let studies_dir = c.out.join("studies");
     let progress = |n: u64| bar.inc(n);
     let done = |r: &StudyResult| {
@@ -276,7 +276,7 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
             .and_then(|bytes| write_atomic(&studies_dir.join(format!("{}.json", r.name)), &bytes));
         if let Err(e) = res {
             if let Ok(mut w) = write_errors.lock() {
-                w.push(e.to_string());
+                w.push(e);
             }
         }
         bar.set_message(format!("{} done", r.name));
@@ -290,10 +290,15 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
     })
     .map_err(|e| lib_err(&c.config, e))?;
     bar.finish_and_clear();
-    if let Ok(w) = write_errors.lock() {
-        if let Some(e) = w.first() {
-            return Err(CliError::failed(format!("storing a finished study: {e}")));
-        }
+    // A study that could not be stored is an output that cannot be written: exit 2 like
+    // every other write failure.
+    let first_write_error = write_errors
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .into_iter()
+        .next();
+    if let Some(e) = first_write_error {
+        return Err(CliError::input(format!("storing a finished study: {e}")));
     }
 
     let info = RunInfo {
