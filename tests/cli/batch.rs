@@ -372,13 +372,15 @@ fn slow_batch(dir: &Path) -> String {
     )
 }
 
-fn spawn_batch(batch: &str, out: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_paradyn"))
-        .args(["batch", batch, "--out", out.to_str().unwrap(), "--jobs", "1"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap()
+fn spawn_batch(batch: &str, out: &Path) -> KillOnDrop {
+    KillOnDrop(
+        Command::new(env!("CARGO_BIN_EXE_paradyn"))
+            .args(["batch", batch, "--out", out.to_str().unwrap(), "--jobs", "1"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
 }
 
 /// Wait (bounded) until `path` exists while `child` runs.
@@ -404,10 +406,11 @@ fn a_second_run_into_a_locked_out_exits_2_naming_the_pid_and_sigterm_cleans_up()
     let dir = scratch("batch-lock");
     let b = slow_batch(&dir);
     let out = dir.join("out");
-    let mut first = spawn_batch(&b, &out);
+    let mut guard = spawn_batch(&b, &out);
+    let first = &mut guard.0;
     // The first run holds the lock once its manifest is written; the flight study is stored
     // while the Monte Carlo runs.
-    wait_for(&mut first, &out.join("studies/flight.json"));
+    wait_for(first, &out.join("studies/flight.json"));
     let lock = read(&out.join(".paradyn-batch.lock"));
     assert_eq!(lock.trim(), first.id().to_string());
     let before = tree(&out);

@@ -50,6 +50,18 @@ impl Run {
     }
 }
 
+/// A child process that is killed (SIGKILL) if a failing test leaves it running.
+pub struct KillOnDrop(pub std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
 /// Run `paradyn ARGS` with `dir` as the working directory.
 pub fn paradyn_in(dir: &Path, args: &[&str]) -> Run {
     let out: Output = Command::new(env!("CARGO_BIN_EXE_paradyn"))

@@ -216,13 +216,16 @@ fn a_write_failing_half_way_leaves_no_staging_files_and_exits_2() {
 fn sigterm_during_simulate_removes_the_staging_directory() {
     let dir = scratch("files-sigterm");
     let cfg = slow_flight(&dir);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_paradyn"))
-        .args(["simulate", &cfg, "--out", "o"])
-        .current_dir(&dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut guard = KillOnDrop(
+        Command::new(env!("CARGO_BIN_EXE_paradyn"))
+            .args(["simulate", &cfg, "--out", "o"])
+            .current_dir(&dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let child = &mut guard.0;
     let staging = dir.join(format!(".o.partial-{}", child.id()));
     let start = Instant::now();
     while !staging.exists() {
