@@ -297,8 +297,10 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
         .unwrap_or_else(std::sync::PoisonError::into_inner)
         .into_iter()
         .next();
-    if let Some(e) = first_write_error {
-        return Err(CliError::input(format!("storing a finished study: {e}")));
+    match first_write_error {
+        Some(CliError::Input(m)) => return Err(CliError::input(format!("storing a finished study: {m}"))),
+        Some(e) => return Err(e),
+        None => {}
     }
 
     let info = RunInfo {
