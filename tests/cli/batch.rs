@@ -346,7 +346,11 @@ fn resume_refuses_a_directory_that_is_not_a_run_of_this_batch() {
     );
     assert_eq!(tree(&out), before, "the other run is untouched");
 
-    // The same batch file moved elsewhere (same contents) may resume its run.
+    // What a `kill -9` leaves: an unlocked lock file with a dead pid, a temporary file.
+    fs::write(out.join(".paradyn-batch.lock"), "999999999\n").unwrap();
+    fs::write(out.join("studies/.flight.json.tmp-999999999-0"), "{").unwrap();
+    // The same batch file moved elsewhere (same contents) may resume its run; the stale lock
+    // is taken over and the stale temporary file removed.
     let moved = write(&dir, "moved.json", &read(Path::new(&other)));
     let r = paradyn(&["batch", &moved, "--out", out.to_str().unwrap(), "--resume"]).ok();
     assert!(r.stdout.contains("(reused)"), "{}", r.stdout);
