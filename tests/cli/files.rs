@@ -214,7 +214,14 @@ fn a_write_failing_half_way_leaves_no_staging_files_and_exits_2() {
 
 #[test]
 fn sigterm_during_simulate_removes_the_staging_directory() {
-    let dir = scratch("files-sigterm");
+    // Ctrl-C is SIGINT; the handler is the same for SIGTERM and SIGHUP.
+    for (name, number) in [("TERM", 15), ("INT", 2)] {
+        signal_during_simulate(name, number);
+    }
+}
+
+fn signal_during_simulate(name: &str, number: i32) {
+    let dir = scratch("files-signal");
     let cfg = slow_flight(&dir);
     let mut guard = KillOnDrop(
         Command::new(env!("CARGO_BIN_EXE_paradyn"))
@@ -238,7 +245,7 @@ fn sigterm_during_simulate_removes_the_staging_directory() {
     }
     std::thread::sleep(Duration::from_millis(100));
     let kill = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+        .args([&format!("-{name}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
@@ -246,8 +253,8 @@ fn sigterm_during_simulate_removes_the_staging_directory() {
     use std::os::unix::process::ExitStatusExt;
     assert_eq!(
         status.signal(),
-        Some(15),
-        "ended by SIGTERM while still flying ({status:?})"
+        Some(number),
+        "ended by SIG{name} while still flying ({status:?})"
     );
     assert!(!staging.exists(), "the staging directory is removed");
     assert!(!dir.join("o").exists());
