@@ -4,6 +4,12 @@
 //! violated, continuous in the design variables wherever the flight is (the deployment
 //! constraint jumps where an event stops firing). The searches refine where the worst
 //! relative slack comes near zero, the optimiser penalises its negative part.
+//!
+//! The full-opening constraints (on by default) ask that every canopy deployed and not
+//! released before impact has finished filling (`τ = 1`) before impact, and — with
+//! `min_full_open_height` > 0 — at or above that height. Their slacks stay continuous where a
+//! canopy stops finishing: short of full opening they are extrapolated (the time still missing,
+//! `t_s + t_f − t_impact`; that time times the descent rate at impact, for the height).
 use std::collections::BTreeMap;
 
 use paradyn_sim::model::{Action, Model};
@@ -64,6 +70,13 @@ pub struct Constraints {
     pub max_load_factor: Option<f64>,
     /// Every deployment of the sequence must fire and start filling before impact (default true).
     pub require_deployments: bool,
+    /// Every canopy deployed and not released before impact must be fully open (`τ = 1`)
+    /// before impact (default true).
+    pub require_full_open: bool,
+    /// Every such canopy must be fully open at or above this height above ground (m; default 0:
+    /// no row of its own, `require_full_open` is the same condition). A positive value needs
+    /// `require_full_open`.
+    pub min_full_open_height: f64,
 }
 
 impl Default for Constraints {
@@ -74,6 +87,8 @@ impl Default for Constraints {
             max_opening_load: Vec::new(),
             max_load_factor: None,
             require_deployments: true,
+            require_full_open: true,
+            min_full_open_height: 0.0,
         }
     }
 }
@@ -96,6 +111,22 @@ impl Constraints {
         }
         if let Some(n) = self.max_load_factor {
             pos(n, "max_load_factor")?;
+        }
+        let h = self.min_full_open_height;
+        if !(h.is_finite() && h >= 0.0) {
+            return Err(DesignError::invalid(
+                "min_full_open_height",
+                format!("must be a finite height ≥ 0 m, found {h} m"),
+            ));
+        }
+        if h > 0.0 && !self.require_full_open {
+            return Err(DesignError::invalid(
+                "min_full_open_height",
+                format!(
+                    "{h} m asks for canopies fully open above that height, which contradicts \
+                     require_full_open = false (drop one of the two)"
+                ),
+            ));
         }
         for (i, l) in self.max_opening_load.iter().enumerate() {
             if model.parachute_index(&l.parachute).is_none() {
@@ -140,25 +171,35 @@ pub enum ConstraintKind {
     LoadFactor,
     /// A deployment must fire and its canopy start filling before impact.
     Deployment,
+    /// A deployed canopy must be fully open before impact (slack: seconds before impact).
+    FullOpen,
+    /// A deployed canopy must be fully open at or above a height (slack: metres above it).
+    FullOpenHeight,
 }
 
 /// One constraint evaluated on one flight.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConstraintValue {
     /// `impact velocity (ground-relative speed)`, `opening load drag`, `load factor`,
-    /// `deployment drag`.
+    /// `deployment drag`, `full open drag`, `full-open height drag`.
     pub name: String,
     pub kind: ConstraintKind,
-    /// The flown value in `unit`: speed (m/s), peak load (N), load factor (g), or for a
-    /// deployment the time from fill start to impact (s). `None`: the chute never deployed,
-    /// or (for a deployment) its event never fired.
+    /// The flown value in `unit`: speed (m/s), peak load (N), load factor (g); for a
+    /// deployment the time from fill start to impact (s); for full opening the time from the
+    /// end of filling to impact (s, negative: the time still missing at impact); for the
+    /// full-open height the height at the end of filling (m). `None`: the chute never
+    /// deployed, (for a deployment) its event never fired, or (for the height) the canopy
+    /// never finished filling.
     pub value: Option<f64>,
-    /// The limit in `unit` (0 s for a deployment: a lower bound).
+    /// The limit in `unit` (0 s for a deployment and for full opening: lower bounds; the
+    /// least height for the full-open height).
     pub limit: f64,
     pub unit: &'static str,
-    /// Distance to the limit in `unit`, positive when the constraint holds.
+    /// Distance to the limit in `unit`, positive when the constraint holds (for a canopy short
+    /// of full opening: extrapolated, see the module doc).
     pub slack: Option<f64>,
-    /// Slack over the limit (for a deployment: in seconds; −1 when the event never fired).
+    /// Slack over the limit (for a deployment and full opening: in seconds; −1 when the event
+    /// never fired).
     pub relative_slack: f64,
     pub satisfied: bool,
     /// Set by the optimiser: the constraint is active at the optimum (relative slack < 1e-3).
@@ -250,6 +291,19 @@ pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
             }
         }
     }
+    if c.require_full_open {
+        for ev in &model.events {
+            for act in &ev.actions {
+                if let Action::Deploy {
+                    parachute,
+                    line_stretch_delay,
+                } = *act
+                {
+                    values.extend(full_open(model, s, parachute, line_stretch_delay, c));
+                }
+            }
+        }
+    }
     let worst_slack = values
         .iter()
         .map(|v| v.relative_slack)
@@ -314,6 +368,79 @@ fn deployment(model: &Model, s: &Summary, chute: usize, line_stretch_delay: f64)
     }
 }
 
+/// The full-opening rows of one deployed canopy: none when its event never fired (the
+/// deployment row reports that) or it was released before impact.
+fn full_open(
+    model: &Model,
+    s: &Summary,
+    chute: usize,
+    line_stretch_delay: f64,
+    c: &Constraints,
+) -> Vec<ConstraintValue> {
+    let p = &model.parachutes[chute];
+    let Some(rep) = s.parachutes.get(chute) else {
+        return Vec::new();
+    };
+    let t_impact = s.impact.time;
+    if rep.release_time.is_some_and(|tr| tr <= t_impact) {
+        return Vec::new();
+    }
+    // Time from the end of filling to impact: negative (the time still missing) when the
+    // canopy did not finish. A fill that never started is extrapolated with the fill time
+    // the canopy would have had at the impact air speed, so the slack is continuous where
+    // the fill start crosses impact.
+    let margin = match (rep.full_open_time, rep.fill_start_time, rep.fill_time) {
+        (Some(t_open), _, _) => t_impact - t_open,
+        (None, Some(ts), Some(tf)) => t_impact - (ts + tf),
+        _ => match rep.deploy_time {
+            Some(td) => {
+                let ts = td + line_stretch_delay;
+                let tf = if s.impact.air_speed > 0.0 {
+                    p.filling.fill_time(p.area, s.impact.air_speed)
+                } else {
+                    0.0
+                };
+                t_impact - (ts + tf)
+            }
+            None => return Vec::new(),
+        },
+    };
+    let open = rep.full_open_time.is_some_and(|t| t <= t_impact);
+    let mut out = vec![ConstraintValue {
+        name: format!("full open {}", p.name),
+        kind: ConstraintKind::FullOpen,
+        value: Some(margin),
+        limit: 0.0,
+        unit: "s",
+        slack: Some(margin),
+        relative_slack: margin,
+        satisfied: open && margin >= 0.0,
+        active: false,
+    }];
+    let h_min = c.min_full_open_height;
+    if h_min > 0.0 {
+        // Short of full opening, the height is extrapolated below ground with the descent
+        // rate at impact (continuous where the end of filling crosses impact).
+        let (value, h) = match rep.full_open_altitude {
+            Some(h) if open => (Some(h), h),
+            _ => (None, s.impact.descent_rate.max(0.0) * margin.min(0.0)),
+        };
+        let slack = h - h_min;
+        out.push(ConstraintValue {
+            name: format!("full-open height {}", p.name),
+            kind: ConstraintKind::FullOpenHeight,
+            value,
+            limit: h_min,
+            unit: "m",
+            slack: Some(slack),
+            relative_slack: slack / h_min,
+            satisfied: value.is_some() && slack >= 0.0,
+            active: false,
+        });
+    }
+    out
+}
+
 /// The `design` section of a scenario, as validated. Every field is optional; command-line
 /// flags win over it.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -323,6 +450,9 @@ pub struct DesignSection {
     pub max_opening_load: Vec<OpeningLoadLimit>,
     pub max_load_factor: Option<f64>,
     pub require_deployments: Option<bool>,
+    pub require_full_open: Option<bool>,
+    /// Least height above ground at which every canopy is fully open (m).
+    pub min_full_open_height: Option<f64>,
     /// Release-altitude search range (m).
     pub altitude_range: Option<(f64, f64)>,
     /// Search tolerance on the altitude (m).
@@ -343,6 +473,10 @@ struct RawDesign {
     #[serde(default)]
     require_deployments: Option<bool>,
     #[serde(default)]
+    require_full_open: Option<bool>,
+    #[serde(default)]
+    min_full_open_height: Option<Value>,
+    #[serde(default)]
     altitude_range: Option<String>,
     #[serde(default)]
     tolerance: Option<Value>,
@@ -355,7 +489,8 @@ impl DesignSection {
     /// ```json
     /// "design": {"max_impact_velocity": "7 m/s", "impact_velocity": "ground",
     ///            "max_opening_load": {"drag": "45 kN"}, "max_load_factor": 60,
-    ///            "require_deployments": true, "altitude_range": "10 m..5000 m", "tolerance": "1 cm"}
+    ///            "require_deployments": true, "require_full_open": true,
+    ///            "min_full_open_height": "0 m", "altitude_range": "10 m..5000 m", "tolerance": "1 cm"}
     /// ```
     pub fn from_value(v: &Value, model: &Model) -> Result<Self> {
         let raw: RawDesign = serde_path_to_error::deserialize(v.clone()).map_err(|e| {
@@ -375,8 +510,13 @@ impl DesignSection {
         let mut out = DesignSection {
             impact_velocity: raw.impact_velocity,
             require_deployments: raw.require_deployments,
+            require_full_open: raw.require_full_open,
             ..Default::default()
         };
+        if let Some(v) = &raw.min_full_open_height {
+            out.min_full_open_height =
+                Some(parse_value(v, Dimension::Length, "design.min_full_open_height")?);
+        }
         if let Some(v) = &raw.max_impact_velocity {
             out.max_impact_velocity =
                 Some(parse_value(v, Dimension::Velocity, "design.max_impact_velocity")?);
@@ -404,17 +544,24 @@ impl DesignSection {
         if let Some(t) = &raw.tolerance {
             out.tolerance = Some(parse_value(t, Dimension::Length, "design.tolerance")?);
         }
-        let c = Constraints {
-            max_impact_velocity: out.max_impact_velocity,
-            impact_velocity: out.impact_velocity.unwrap_or_default(),
-            max_opening_load: out.max_opening_load.clone(),
-            max_load_factor: out.max_load_factor,
-            require_deployments: true,
-        };
-        c.check(model).map_err(|e| match e {
+        out.constraints().check(model).map_err(|e| match e {
             DesignError::Invalid { path, message } => DesignError::invalid(format!("design.{path}"), message),
             other => other,
         })?;
         Ok(out)
+    }
+
+    /// The constraints of this section, with the defaults for absent fields.
+    pub fn constraints(&self) -> Constraints {
+        let d = Constraints::default();
+        Constraints {
+            max_impact_velocity: self.max_impact_velocity,
+            impact_velocity: self.impact_velocity.unwrap_or_default(),
+            max_opening_load: self.max_opening_load.clone(),
+            max_load_factor: self.max_load_factor,
+            require_deployments: self.require_deployments.unwrap_or(d.require_deployments),
+            require_full_open: self.require_full_open.unwrap_or(d.require_full_open),
+            min_full_open_height: self.min_full_open_height.unwrap_or(d.min_full_open_height),
+        }
     }
 }

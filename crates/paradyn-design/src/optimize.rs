@@ -140,6 +140,30 @@ pub struct OptimizeOptions {
     pub report: MinAltitudeOptions,
 }
 
+impl OptimizeOptions {
+    /// Check the counts before anything is allocated: errors name `starts`, `max_iters`, or
+    /// the inner and report searches' `scan.*` fields.
+    pub fn check(&self) -> Result<()> {
+        if self.starts == 0 || self.starts > MAX_STARTS {
+            return Err(DesignError::invalid(
+                "starts",
+                format!("{}: expected 1 to {MAX_STARTS} starts", self.starts),
+            ));
+        }
+        if self.max_iters == 0 || self.max_iters > MAX_ITERS {
+            return Err(DesignError::invalid(
+                "max_iters",
+                format!(
+                    "{}: expected 1 to {MAX_ITERS} iterations per start",
+                    self.max_iters
+                ),
+            ));
+        }
+        self.inner.scan.check()?;
+        self.report.scan.check()
+    }
+}
+
 impl Default for OptimizeOptions {
     fn default() -> Self {
         Self {
@@ -247,6 +271,11 @@ struct Point {
     summary: Option<Summary>,
     flights: usize,
 }
+
+/// Most Nelder–Mead starts of one optimisation.
+pub const MAX_STARTS: usize = 1_000;
+/// Most Nelder–Mead iterations per start.
+pub const MAX_ITERS: u64 = 1_000_000;
 
 /// Penalty weight on the relative constraint violation.
 const MU: f64 = 100.0;
@@ -515,12 +544,7 @@ pub fn optimize(
             "needs at least one --vary parachutes.NAME.area",
         ));
     }
-    if options.starts == 0 || options.max_iters == 0 {
-        return Err(DesignError::invalid(
-            "--starts",
-            "at least one start and one iteration",
-        ));
-    }
+    options.check()?;
     let chutes0 = vars
         .iter()
         .filter_map(|v| match v.param {
@@ -555,7 +579,7 @@ pub fn optimize(
                 u_start.clone()
             } else {
                 (0..n)
-                    .map(|j| halton(k as u64 + options.seed, PRIMES[j]))
+                    .map(|j| halton((k as u64).wrapping_add(options.seed), PRIMES[j]))
                     .collect()
             }
         })

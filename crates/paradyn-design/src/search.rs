@@ -41,6 +41,34 @@ pub struct ScanOptions {
 }
 
 impl ScanOptions {
+    /// Check the counts (before anything is allocated or flown) and the resolution. Errors
+    /// name `scan.max_flights`, `scan.points`, `scan.resolution`.
+    pub fn check(&self) -> Result<()> {
+        if self.max_flights == 0 || self.max_flights > MAX_FLIGHTS {
+            return Err(DesignError::invalid(
+                "scan.max_flights",
+                format!("{}: expected 1 to {MAX_FLIGHTS} flights", self.max_flights),
+            ));
+        }
+        if self.points < 2 || self.points > self.max_flights {
+            return Err(DesignError::invalid(
+                "scan.points",
+                format!(
+                    "{}: expected 2 to {} points (each point is a flight, and the flight budget \
+                     scan.max_flights is {})",
+                    self.points, self.max_flights, self.max_flights
+                ),
+            ));
+        }
+        if !(self.resolution.is_finite() && self.resolution > 0.0) {
+            return Err(DesignError::invalid(
+                "scan.resolution",
+                format!("must be positive, found {}", self.resolution),
+            ));
+        }
+        Ok(())
+    }
+
     /// The defaults for a height parameter.
     pub fn for_height() -> Self {
         Self {
@@ -265,6 +293,9 @@ impl Line<'_> {
         xs.par_iter().map(|&x| self.at(x)).collect()
     }
 }
+
+/// Largest flight budget a search accepts (about a day of flights at the slowest rates).
+pub const MAX_FLIGHTS: usize = 100_000_000;
 
 /// Coarse points flown per batch by the early-stopping (inner) search.
 const EARLY_BATCH: usize = 4;
@@ -504,16 +535,7 @@ fn check_search(range: (f64, f64), tolerance: f64, scan: &ScanOptions) -> Result
             format!("must be positive, found {tolerance}"),
         ));
     }
-    if scan.points < 2 {
-        return Err(DesignError::invalid("scan.points", "at least 2 points"));
-    }
-    if !(scan.resolution.is_finite() && scan.resolution > 0.0) {
-        return Err(DesignError::invalid(
-            "scan.resolution",
-            format!("must be positive, found {}", scan.resolution),
-        ));
-    }
-    Ok(())
+    scan.check()
 }
 
 /// The lowest release height (above ground) in `options.range` at which every constraint

@@ -76,7 +76,7 @@ pub fn sensitivity(
     constraints.check(model)?;
     if !(options.relative_step.is_finite() && options.relative_step > 0.0 && options.relative_step < 0.5) {
         return Err(DesignError::invalid(
-            "--sensitivity-step",
+            "relative_step",
             format!("must lie in (0, 0.5), found {}", options.relative_step),
         ));
     }

@@ -14,8 +14,10 @@ fn load(rel: &str) -> (Model, serde_json::Value) {
     (Model::from_value(&doc).unwrap(), doc)
 }
 
-/// Feasibility written out independently of the library: ground speed, peak loads, and
-/// every canopy of the sequence starting to fill before impact.
+/// Feasibility written out independently of the library: ground speed, peak loads, every
+/// canopy of the sequence starting to fill before impact, and every canopy not released
+/// before impact fully open before impact (`t_s + t_f ≤ t_impact`, from the fill start and
+/// the fill time, not from the reported end of filling).
 fn feasible_independent(m: &Model, param: Param, x: f64, vmax: f64, loads: &[(&str, f64)]) -> bool {
     let mut m = m.clone();
     m.set(param, x).unwrap();
@@ -29,9 +31,33 @@ fn feasible_independent(m: &Model, param: Param, x: f64, vmax: f64, loads: &[(&s
             return false;
         }
     }
-    s.parachutes
-        .iter()
-        .all(|p| matches!(p.fill_start_time, Some(t) if t < s.impact.time))
+    let t_i = s.impact.time;
+    s.parachutes.iter().all(|p| {
+        let started = matches!(p.fill_start_time, Some(t) if t < t_i);
+        let released = matches!(p.release_time, Some(t) if t <= t_i);
+        let open = matches!((p.fill_start_time, p.fill_time), (Some(ts), Some(tf)) if ts + tf <= t_i);
+        started && (released || open)
+    })
+}
+
+/// Height above ground of the flight at time `t`, from the recorded trajectory (rows every
+/// 0.05 s and at each event) by cubic Hermite interpolation with the recorded `vh`.
+fn height_at(traj: &paradyn_sim::summary::Trajectory, t: f64) -> f64 {
+    let rows = &traj.rows;
+    let k = rows.iter().position(|r| r.time >= t).unwrap();
+    if k == 0 || rows[k].time == t {
+        return rows[k].h;
+    }
+    let (a, b) = (&rows[k - 1], &rows[k]);
+    let dt = b.time - a.time;
+    let u = (t - a.time) / dt;
+    let (h00, h10, h01, h11) = (
+        2.0 * u * u * u - 3.0 * u * u + 1.0,
+        u * u * u - 2.0 * u * u + u,
+        -2.0 * u * u * u + 3.0 * u * u,
+        u * u * u - u * u,
+    );
+    h00 * a.h + h10 * dt * a.vh + h01 * b.h + h11 * dt * b.vh
 }
 
 /// Brute force: a uniform scan with `step`, then a 1 cm scan across each change.
@@ -248,4 +274,65 @@ fn bad_variables_are_input_errors() {
         let e = Variable::parse(&m, &doc, spec).unwrap_err();
         assert!(e.is_input(), "{spec}: {e}");
     }
+}
+
+#[test]
+fn window_search_refuses_a_pilot_still_filling_at_impact() {
+    // Before the full-opening constraint the search answered 27.76 m, where the pilot starts
+    // filling 0.5 ms before impact and never opens. Now every deployed canopy must be fully
+    // open before impact: the answer is the brute force's lowest such height.
+    let (m, _) = load("tests/data/design/window.json");
+    let r = min_altitude(&m, &Constraints::default(), &MinAltitudeOptions::default()).unwrap();
+    let h = r.min_altitude.unwrap();
+    let f = |x: f64| feasible_independent(&m, Param::ReleaseAltitude, x, f64::INFINITY, &[]);
+    let ch = brute_changes(&f, 10.0, 100.0, 1.0);
+    assert!(!ch.is_empty() && ch[0].1, "{ch:?}");
+    assert!((h - ch[0].0).abs() < 0.05, "search {h}, brute force {}", ch[0].0);
+    assert!(h > 27.77 + 1.0, "{h}");
+    let s = r.search.summary.as_ref().unwrap();
+    for p in &s.parachutes {
+        let t = p
+            .full_open_time
+            .unwrap_or_else(|| panic!("{} not fully open", p.name));
+        assert!(t <= s.impact.time);
+    }
+    assert_eq!(r.search.binding_constraint.as_deref(), Some("full open pilot"));
+}
+
+#[test]
+fn min_altitude_with_a_full_open_height_matches_brute_force() {
+    // SIRAC with only the full-opening limits: the drag chute (the pilot is released at
+    // timer #1) must be fully open at or above 150 m. The answer must be the lowest release
+    // height at which the brute force — fill start + fill time, the height there read off
+    // the recorded trajectory — finds it so.
+    let (m, _) = load("configs/sirac.json");
+    let h_min = 150.0;
+    let cons = Constraints {
+        min_full_open_height: h_min,
+        ..Constraints::default()
+    };
+    let r = min_altitude(&m, &cons, &MinAltitudeOptions::default()).unwrap();
+    let h = r.min_altitude.unwrap();
+    let f = |x: f64| {
+        if !feasible_independent(&m, Param::ReleaseAltitude, x, f64::INFINITY, &[]) {
+            return false;
+        }
+        let mut mm = m.clone();
+        mm.set(Param::ReleaseAltitude, x).unwrap();
+        let fl = paradyn_sim::fly(&mm, paradyn_sim::FlyOptions { trajectory: true }).unwrap();
+        let d = fl.summary.parachutes.iter().find(|p| p.name == "drag").unwrap();
+        let t_open = d.fill_start_time.unwrap() + d.fill_time.unwrap();
+        height_at(fl.trajectory.as_ref().unwrap(), t_open) >= h_min
+    };
+    let ch = brute_changes(&f, 10.0, 1000.0, 5.0);
+    assert_eq!(ch.len(), 1, "{ch:?}");
+    assert!(ch[0].1);
+    assert!((h - ch[0].0).abs() < 0.05, "search {h}, brute force {}", ch[0].0);
+    assert_eq!(
+        r.search.binding_constraint.as_deref(),
+        Some("full-open height drag")
+    );
+    // Without the height the answer is lower: the limit is what binds.
+    let r0 = min_altitude(&m, &Constraints::default(), &MinAltitudeOptions::default()).unwrap();
+    assert!(r0.min_altitude.unwrap() < h - 100.0);
 }

@@ -233,6 +233,16 @@ fn limits_text(batch: &Batch) -> Vec<String> {
     if c.require_deployments {
         v.push("every deployment fires and starts filling before impact".into());
     }
+    if c.require_full_open {
+        v.push(if c.min_full_open_height > 0.0 {
+            format!(
+                "every canopy deployed and not released is fully open at or above {} m",
+                fmt_num(c.min_full_open_height)
+            )
+        } else {
+            "every canopy deployed and not released is fully open before impact".into()
+        });
+    }
     v
 }
 

@@ -466,7 +466,7 @@ fn resolve_limits(
             return Ok((
                 Constraints::default(),
                 DesignSection::default(),
-                "none given (only: every deployment fires before impact)".to_string(),
+                "none given (only: every deployment fires before impact and every canopy is fully open before impact)".to_string(),
             ))
         }
     };
@@ -480,14 +480,7 @@ fn resolve_limits(
         }
         other => Error::invalid(prefix, other.to_string()),
     })?;
-    let c = Constraints {
-        max_impact_velocity: sec.max_impact_velocity,
-        impact_velocity: sec.impact_velocity.unwrap_or_default(),
-        max_opening_load: sec.max_opening_load.clone(),
-        max_load_factor: sec.max_load_factor,
-        require_deployments: sec.require_deployments.unwrap_or(true),
-    };
-    Ok((c, sec, source))
+    Ok((sec.constraints(), sec, source))
 }
 
 fn resolve_study(

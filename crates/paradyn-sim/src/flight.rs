@@ -219,6 +219,7 @@ struct ChuteState {
     t_f: Option<f64>,
     open: bool,
     full_open_time: Option<f64>,
+    full_open_altitude: Option<f64>,
     release_time: Option<f64>,
     peak: Option<(f64, f64, f64)>,
 }
@@ -412,6 +413,7 @@ impl<'a> Sim<'a> {
                         if due(ts + tf, t) {
                             c.open = true;
                             c.full_open_time = Some(ts + tf);
+                            c.full_open_altitude = Some(self.y[1]);
                         }
                     }
                 }
@@ -1079,6 +1081,7 @@ impl<'a> Sim<'a> {
                 fill_start_velocity: c.v0,
                 fill_time: c.t_f,
                 full_open_time: c.full_open_time,
+                full_open_altitude: c.full_open_altitude,
                 peak_load: c.peak.map(|p| p.0),
                 peak_load_time: c.peak.map(|p| p.1),
                 peak_load_g: c.peak.map(|p| p.0 / (p.2 * G)),

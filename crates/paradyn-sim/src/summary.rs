@@ -40,6 +40,8 @@ pub struct ParachuteReport {
     pub fill_time: Option<f64>,
     /// End of filling `t_s + t_f` (s), if reached before impact or release.
     pub full_open_time: Option<f64>,
+    /// Height above ground at the end of filling (m), if reached before impact or release.
+    pub full_open_altitude: Option<f64>,
     /// Peak opening load `F_i` (N; the supremum, left limits included).
     pub peak_load: Option<f64>,
     /// Time of the peak load (s).

@@ -4,7 +4,7 @@
 //! documented defaults, or the limits' `altitude_range` / `tolerance` when given.
 use paradyn_design::{
     latest_opening, min_altitude, optimize, sensitivity, LatestOpeningOptions, MinAltitudeOptions, Objective,
-    OptimizeOptions, ScanRow, SearchReport, SensitivityOptions, Variable,
+    OptimizeOptions, ScanOptions, ScanRow, SearchReport, SensitivityOptions, Variable,
 };
 use paradyn_sim::units::Dimension;
 use serde::Deserialize;
@@ -102,8 +102,24 @@ fn typed<T: serde::de::DeserializeOwned>(v: &Value, st: &Study) -> Result<T> {
     })
 }
 
+/// The study field that sets a field the designer names in its errors.
+fn field_of(designer_field: &str) -> Option<&'static str> {
+    Some(match designer_field {
+        "scan.points" => "scan_points",
+        "starts" => "starts",
+        "max_iters" => "max_iters",
+        "relative_step" => "relative_step",
+        _ => return None,
+    })
+}
+
 fn derr(st: &Study) -> impl Fn(paradyn_design::DesignError) -> Error + '_ {
     move |e| {
+        if let paradyn_design::DesignError::Invalid { path, message } = &e {
+            if let Some(f) = field_of(path) {
+                return Error::invalid(format!("study {}.{f}", st.name), message.clone());
+            }
+        }
         if e.is_input() {
             Error::invalid(format!("study {}", st.name), e.to_string())
         } else {
@@ -112,14 +128,39 @@ fn derr(st: &Study) -> impl Fn(paradyn_design::DesignError) -> Error + '_ {
     }
 }
 
-/// Check a designer study's options without running it (for early input errors).
+/// Check a designer study's options without running it (for early input errors): the
+/// fields, and the counts (`scan_points`, `starts`, `max_iters`) before anything is allocated.
 pub fn validate(st: &Study, kind: &str, options: &Value) -> Result<()> {
     match kind {
-        "min-altitude" => typed::<MinAltFile>(options, st).map(|_| ()),
+        "min-altitude" => {
+            let f = typed::<MinAltFile>(options, st)?;
+            let mut scan = ScanOptions::for_height();
+            if let Some(p) = f.scan_points {
+                scan.points = p;
+            }
+            scan.check().map_err(derr(st))
+        }
         "latest-opening" => typed::<LatestFile>(options, st).map(|_| ()),
-        "optimize" => typed::<OptimizeFile>(options, st).map(|_| ()),
+        "optimize" => {
+            let f = typed::<OptimizeFile>(options, st)?;
+            optimize_options(&f).check().map_err(derr(st))
+        }
         _ => typed::<SensitivityFile>(options, st).map(|_| ()),
     }
+}
+
+fn optimize_options(f: &OptimizeFile) -> OptimizeOptions {
+    let mut o = OptimizeOptions::default();
+    if let Some(s) = f.starts {
+        o.starts = s;
+    }
+    if let Some(m) = f.max_iters {
+        o.max_iters = m;
+    }
+    if let Some(s) = f.seed {
+        o.seed = s;
+    }
+    o
 }
 
 fn min_alt_options(batch: &Batch, st: &Study, f: &MinAltFile) -> Result<MinAltitudeOptions> {
@@ -240,16 +281,7 @@ pub fn run(batch: &Batch, st: &Study, kind: &str, options: &Value, hooks: &Hooks
                     ))
                 }
             };
-            let mut o = OptimizeOptions::default();
-            if let Some(s) = f.starts {
-                o.starts = s;
-            }
-            if let Some(m) = f.max_iters {
-                o.max_iters = m;
-            }
-            if let Some(s) = f.seed {
-                o.seed = s;
-            }
+            let o = optimize_options(&f);
             let r = optimize(&st.model, &st.limits, &vars, objective, &o).map_err(derr(st))?;
             let mut t = Table::new(
                 format!("{}-variables", st.name),

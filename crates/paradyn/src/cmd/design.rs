@@ -28,7 +28,9 @@ use crate::scenario_file::load;
 ///
 /// Constraints come from the flags or from the scenario's optional "design" section (flags
 /// win): --max-impact-velocity, --max-opening-load NAME=Q (repeatable), --max-load-factor,
-/// and always that every deployment of the sequence fires and starts filling before impact.
+/// --min-full-open-height; by default also that every deployment of the sequence fires and
+/// starts filling before impact, and that every canopy deployed and not released before
+/// impact is fully open before impact (--allow-partial-open lifts that).
 /// Exit codes: 0 feasible answer, 1 failed computation, 2 bad input, 3 no feasible design
 /// (the result is still printed).
 #[derive(Debug, clap::Args)]
@@ -68,6 +70,15 @@ pub struct DesignCommand {
     /// Largest peak load factor |a − g|/g, in g, e.g. 60.
     #[arg(long, value_name = "G")]
     pub max_load_factor: Option<f64>,
+    /// Least height above ground at which every canopy deployed and not released before
+    /// impact must be fully open, e.g. "50 m" [default: 0 m, or the scenario's
+    /// design.min_full_open_height].
+    #[arg(long, value_name = "HEIGHT")]
+    pub min_full_open_height: Option<String>,
+    /// Accept designs in which a canopy is still filling at impact (turns off the default
+    /// constraint that every canopy deployed and not released before impact is fully open).
+    #[arg(long)]
+    pub allow_partial_open: bool,
 
     /// Release altitudes searched by --min-altitude [default: 10 m..5000 m].
     #[arg(long, value_name = "LO..HI")]
@@ -143,9 +154,44 @@ pub enum ObjectiveArg {
     OpeningLoad,
 }
 
+/// The flag that sets a field the designer names in its errors (`scan.points`, `starts`).
+fn flag_of(field: &str) -> Option<String> {
+    let flag = match field {
+        "scan.points" => "--scan-points",
+        "scan.max_flights" => "--max-flights",
+        "scan.resolution" => "--scan-resolution",
+        "starts" => "--starts",
+        "max_iters" => "--max-iters",
+        "relative_step" => "--sensitivity-step",
+        "tolerance" => "--tolerance",
+        "range" => "--altitude-range or --range",
+        "max_impact_velocity" => "--max-impact-velocity",
+        "max_load_factor" => "--max-load-factor",
+        "min_full_open_height" => "--min-full-open-height",
+        "require_full_open" => "--allow-partial-open",
+        _ => {
+            return field
+                .strip_prefix("max_opening_load.")
+                .map(|name| format!("--max-opening-load {name}"))
+        }
+    };
+    Some(flag.to_string())
+}
+
+/// A designer input error with its field named by the flag that sets it.
+fn with_flag(e: DesignError) -> DesignError {
+    match e {
+        DesignError::Invalid { path, message } => match flag_of(&path) {
+            Some(flag) => DesignError::Invalid { path: flag, message },
+            None => DesignError::Invalid { path, message },
+        },
+        other => other,
+    }
+}
+
 fn lib_err(path: &std::path::Path, e: DesignError) -> CliError {
     if e.is_input() {
-        CliError::input(format!("{}: {e}", path.display()))
+        CliError::input(format!("{}: {}", path.display(), with_flag(e)))
     } else {
         CliError::failed(format!("{}: {e}", path.display()))
     }
@@ -163,13 +209,7 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
         _ => DesignSection::default(),
     };
     let input = |e: DesignError| CliError::input(e.to_string());
-    let mut cons = Constraints {
-        max_impact_velocity: section.max_impact_velocity,
-        impact_velocity: section.impact_velocity.unwrap_or_default(),
-        max_opening_load: section.max_opening_load.clone(),
-        max_load_factor: section.max_load_factor,
-        require_deployments: section.require_deployments.unwrap_or(true),
-    };
+    let mut cons = section.constraints();
     if let Some(v) = &c.max_impact_velocity {
         cons.max_impact_velocity =
             Some(parse_quantity(v, Dimension::Velocity, "--max-impact-velocity").map_err(input)?);
@@ -198,8 +238,14 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
     if let Some(n) = c.max_load_factor {
         cons.max_load_factor = Some(n);
     }
-    cons.check(&sc.model)
-        .map_err(|e| CliError::input(format!("{}: --{e}", path.display())))?;
+    if let Some(h) = &c.min_full_open_height {
+        cons.min_full_open_height =
+            parse_quantity(h, Dimension::Length, "--min-full-open-height").map_err(input)?;
+    }
+    if c.allow_partial_open {
+        cons.require_full_open = false;
+    }
+    cons.check(&sc.model).map_err(|e| lib_err(&path, e))?;
 
     let length = |flag: &str, t: &Option<String>| -> Result<Option<f64>> {
         t.as_deref()
@@ -480,6 +526,16 @@ fn describe_constraints(c: &Constraints) -> String {
     if c.require_deployments {
         v.push("every deployment fires and starts filling before impact".into());
     }
+    if c.require_full_open {
+        if c.min_full_open_height > 0.0 {
+            v.push(format!(
+                "every canopy deployed and not released is fully open at or above {} m",
+                c.min_full_open_height
+            ));
+        } else {
+            v.push("every canopy deployed and not released is fully open before impact".into());
+        }
+    }
     v.join("; ")
 }
 
@@ -496,10 +552,11 @@ fn constraint_table(o: &mut String, e: &Evaluation) {
 
 fn constraint_row(v: &ConstraintValue) -> String {
     let val = v.value.map_or("—".to_string(), |x| format!("{x:.4}"));
-    let lim = if v.kind == paradyn_design::ConstraintKind::Deployment {
-        "> 0".to_string()
-    } else {
-        format!("{:.4}", v.limit)
+    let lim = match v.kind {
+        paradyn_design::ConstraintKind::Deployment => "> 0".to_string(),
+        paradyn_design::ConstraintKind::FullOpen => "≥ 0".to_string(),
+        paradyn_design::ConstraintKind::FullOpenHeight => format!("≥ {:.4}", v.limit),
+        _ => format!("{:.4}", v.limit),
     };
     let slack = v.slack.map_or("—".to_string(), |x| format!("{x:.4}"));
     let mark = if !v.satisfied {
