@@ -124,7 +124,7 @@ impl Constraints {
                 "min_full_open_height",
                 format!(
                     "{h} m asks for canopies fully open above that height, which contradicts \
-                     require_full_open = false (drop one of the two)"
+                     not requiring full opening (drop one of the two)"
                 ),
             ));
         }

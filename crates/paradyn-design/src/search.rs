@@ -55,7 +55,7 @@ impl ScanOptions {
                 "scan.points",
                 format!(
                     "{}: expected 2 to {} points (each point is a flight, and the flight budget \
-                     scan.max_flights is {})",
+                     is {} flights)",
                     self.points, self.max_flights, self.max_flights
                 ),
             ));
