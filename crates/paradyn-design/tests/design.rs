@@ -336,3 +336,32 @@ fn min_altitude_with_a_full_open_height_matches_brute_force() {
     let r0 = min_altitude(&m, &Constraints::default(), &MinAltitudeOptions::default()).unwrap();
     assert!(r0.min_altitude.unwrap() < h - 100.0);
 }
+
+#[test]
+fn full_open_slack_is_continuous_across_the_crossing() {
+    // Just below the window's answer the pilot is still filling at impact, just above it has
+    // finished: the slack (impact time − end of filling, extrapolated when short) changes
+    // sign there without a jump, so the scan's slack test can see the crossing coming.
+    let (m, _) = load("tests/data/design/window.json");
+    let c = Constraints::default();
+    let r = min_altitude(&m, &c, &MinAltitudeOptions::default()).unwrap();
+    let h = r.min_altitude.unwrap();
+    let slack_at = |x: f64| {
+        let mut mm = m.clone();
+        mm.set(Param::ReleaseAltitude, x).unwrap();
+        let s = fly_summary(&mm).unwrap();
+        let e = paradyn_design::evaluate(&mm, &s, &c);
+        let v = e.values.iter().find(|v| v.name == "full open pilot").unwrap();
+        (
+            v.slack.unwrap(),
+            v.satisfied,
+            s.parachutes[0].full_open_time.is_some(),
+        )
+    };
+    let (below, ok_below, open_below) = slack_at(h - 0.02);
+    let (above, ok_above, open_above) = slack_at(h);
+    assert!(!ok_below && !open_below && below < 0.0, "{below}");
+    assert!(ok_above && open_above && above >= 0.0, "{above}");
+    // 2 cm of release height is about 2 cm / 6 m/s of flight time.
+    assert!(above - below < 0.01, "jump {below} → {above}");
+}
