@@ -91,13 +91,13 @@ pub struct DesignCommand {
     /// Bisection tolerance [default: 1 cm for heights, 1 ms for times].
     #[arg(long, value_name = "Q")]
     pub tolerance: Option<String>,
-    /// Evenly spaced starting points of the adaptive scan [default: 51].
+    /// Evenly spaced starting points of the adaptive scan, 2 to --max-flights [default: 51].
     #[arg(long, value_name = "N")]
     pub scan_points: Option<usize>,
     /// Smallest interval the adaptive scan refines to [default: 0.25 m for heights, 5 ms for times].
     #[arg(long, value_name = "Q")]
     pub scan_resolution: Option<String>,
-    /// Most flights of one search [default: 20000].
+    /// Most flights of one search, 1 to 100000000 [default: 20000].
     #[arg(long, value_name = "N")]
     pub max_flights: Option<usize>,
 
@@ -110,10 +110,10 @@ pub struct DesignCommand {
     /// Keep canopy masses when their areas vary (default: the mass scales with the area).
     #[arg(long)]
     pub fixed_canopy_mass: bool,
-    /// Nelder–Mead starts: the scenario's design, then Halton points.
+    /// Nelder–Mead starts (1 to 1000): the scenario's design, then Halton points.
     #[arg(long, default_value_t = 6)]
     pub starts: usize,
-    /// Nelder–Mead iterations per start.
+    /// Nelder–Mead iterations per start (1 to 1000000).
     #[arg(long, default_value_t = 150)]
     pub max_iters: u64,
     /// Offset into the Halton sequence of starts.
