@@ -7,7 +7,10 @@
 //!     cargo run -p paradyn-fit --example gen_tunnel_data -- tests/data
 //!     cargo run -p paradyn-fit --example gen_tunnel_data -- --large /tmp/tunnel-10x2000.csv
 //!
-//! `--large` writes the performance case instead: 10 runs (20–65 m/s) × 2000 samples.
+//!     cargo run -p paradyn-fit --example gen_tunnel_data -- --runs 1000 /tmp/tunnel-1000x100.csv
+//!
+//! `--large` writes the performance case instead: 10 runs (20–65 m/s) × 2000 samples;
+//! `--runs N` writes the many-runs case: N runs (20–65 m/s, cycling) × 100 samples.
 use paradyn_fit::synth;
 
 /// The seed of the committed data; change it and the file changes.
@@ -24,6 +27,19 @@ fn main() -> std::process::ExitCode {
                 synth::to_csv(&synth::record(&specs, 1.0, 3.0, 2.0, SEED, false), false),
             )
         }
+        [flag, n, path] if flag == "--runs" => {
+            let Ok(n) = n.parse::<usize>() else {
+                eprintln!("--runs needs a count, not {n:?}");
+                return std::process::ExitCode::from(2);
+            };
+            (
+                std::path::PathBuf::from(path),
+                synth::to_csv(
+                    &synth::record(&synth::many_runs(n, 100), 1.0, 3.0, 2.0, SEED, false),
+                    false,
+                ),
+            )
+        }
         [dir] => {
             let specs = synth::drag_chute_runs(&[20.0, 30.0, 40.0, 50.0, 60.0], 80, 1.5, 0.3);
             let rec = synth::record(&specs, 1.0, 3.0, 2.0, SEED, false);
@@ -33,7 +49,9 @@ fn main() -> std::process::ExitCode {
             )
         }
         _ => {
-            eprintln!("usage: gen_tunnel_data DIR | gen_tunnel_data --large FILE");
+            eprintln!(
+                "usage: gen_tunnel_data DIR | gen_tunnel_data --large FILE | gen_tunnel_data --runs N FILE"
+            );
             return std::process::ExitCode::from(2);
         }
     };

@@ -72,9 +72,20 @@ pub enum FitError {
         count: usize,
         needed: usize,
     },
-    /// The interior-point solver did not reach a solution of the inner QP.
-    #[error("inner least-squares QP: clarabel stopped with status {status}")]
-    Solver { status: String },
+    /// A well-formed record that cannot determine the constants ([`crate::degenerate`]).
+    #[error("line {line}, column `{column}`: {message}")]
+    Degenerate {
+        line: u64,
+        column: String,
+        message: String,
+    },
+    /// The interior-point solver did not reach a solution of an inner QP; `reason` is ours
+    /// (the solver's status in words), never the solver's own text.
+    #[error("{stage}: the least-squares subproblem could not be solved ({reason})")]
+    Solver { stage: String, reason: String },
+    /// The fit ran past its time limit ([`crate::SearchOptions::time_limit`]).
+    #[error("{stage}: the fit was stopped at its time limit of {limit_s} s")]
+    TimeLimit { stage: String, limit_s: f64 },
     /// An iteration limit was reached before convergence.
     #[error("{stage}: no convergence within {limit} iterations")]
     IterationLimit { stage: String, limit: u64 },

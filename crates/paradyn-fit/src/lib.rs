@@ -37,7 +37,9 @@
 //! are the whole search range.
 //!
 //! Pure: no files, no printing. [`record::parse_csv`] reads any `std::io::Read`.
+pub mod budget;
 pub mod config_edit;
+pub mod degenerate;
 pub mod error;
 pub mod inner;
 pub mod profile;
@@ -124,7 +126,14 @@ pub struct FitResult {
     /// wald (profile open to the search bound)"`, `"degenerate (τ² family: whole search
     /// range)"` or `"wald (profile failed)"`.
     pub confidence_95_method: [&'static str; 3],
-    /// 95 % Jacobian (Wald) intervals `±t·σ` ([`stats`]), kept for comparison.
+    /// The physical set of A over B's reported interval (the A for which some B in it gives
+    /// a curve that never shrinks or turns negative); A's intervals are clipped to it.
+    pub confidence_95_a_physical: [f64; 2],
+    /// Whether the lower / upper end of A's reported interval was cut at that physical
+    /// bound (the verdict says so too).
+    pub confidence_95_a_at_physical_bound: [bool; 2],
+    /// 95 % Jacobian (Wald) intervals `±t·σ` ([`stats`]), kept for comparison (A's clipped
+    /// to its physical set).
     pub confidence_95_wald: Intervals,
     /// The profile-likelihood intervals alone (NaN where no profile was found).
     pub confidence_95_profile: Intervals,
@@ -227,8 +236,24 @@ fn c_box(record: &Record) -> (f64, f64) {
     (lo, 4.0 * max_span)
 }
 
+/// Steps a fit reports to its progress callback ([`fit_with_progress`]): the coarse grid,
+/// three Nelder–Mead starts, the polish, the Jacobian and τ² check, the profiles.
+pub const PROGRESS_STEPS: u64 = 7;
+
 /// Fit A, B, C (and the unknown (CdS)₀) to a validated record.
 pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError> {
+    fit_with_progress(record, opts, &|_| {})
+}
+
+/// [`fit`], calling `progress(stage)` as each of its [`PROGRESS_STEPS`] steps begins.
+pub fn fit_with_progress(
+    record: &Record,
+    opts: &SearchOptions,
+    progress: &dyn Fn(&str),
+) -> Result<FitResult, FitError> {
+    degenerate::check(record)?;
+    let budget = budget::Budget::new(opts.time_limit, opts.max_evaluations);
+    progress("coarse grid over (B, C)");
     let full = inner::Prepared::new(record, 1);
     let n = record.len();
     let stride = n.div_ceil(opts.grid_samples.max(1)).max(1);
@@ -238,7 +263,8 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         b: (1.0, opts.b_max),
         ln_c: (c_lo.ln(), c_hi.ln()),
     };
-    let found = search::search(&full, &thin, bounds, opts)?;
+    let found = search::search(&full, &thin, bounds, opts, &budget, progress)?;
+    progress("uncertainty: Jacobian and the τ² family");
     let (b, c) = (found.b, found.c);
     let grid = inner::tau_grid();
     let best = inner::solve(&full, b, c.ln(), &grid, opts.a_limit)?;
@@ -250,9 +276,7 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
 
     let cov = stats::covariance(record, a, b, c, &d, &fitted);
     let t = stats::t975(cov.dof);
-    let se: Vec<f64> = (0..cov.cov.nrows())
-        .map(|i| cov.cov[(i, i)].max(0.0).sqrt())
-        .collect();
+    let se: Vec<f64> = cov.variance.iter().map(|v| v.max(0.0).sqrt()).collect();
     let clip = |v: f64, h: f64, lo: f64, hi: f64| -> ([f64; 2], bool) {
         let (l, u) = (v - t * h, v + t * h);
         let clipped = !(l.is_finite() && u.is_finite()) || l < lo || u > hi;
@@ -312,7 +336,10 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         rss_min: best.rss,
         delta: best.rss * t * t / cov.dof as f64,
         solved: std::cell::RefCell::new(vec![(a, nalgebra::Vector2::new(b, c.ln()))]),
+        budget: &budget,
     };
+    budget.check_time("uncertainty (Jacobian)")?;
+    progress("profile-likelihood intervals");
     let mut methods = ["profile ∪ wald"; 3];
     let mut profiles: [Option<[f64; 2]>; 3] = [None; 3];
     let mut notes = Vec::new();
@@ -362,6 +389,12 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
                     methods[k] = "profile ∪ wald (profile open to the search bound)";
                 }
             }
+            // The fit's own bound is no profile failure: the whole fit ends.
+            Err(e)
+                if matches!(e, FitError::TimeLimit { .. }) || budget.evaluations() > opts.max_evaluations =>
+            {
+                return Err(e)
+            }
             Err(e) => {
                 methods[k] = "wald (profile failed)";
                 notes.push(format!(
@@ -373,6 +406,14 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
     }
     let [ci_a, ci_b, ci_c] = cis;
     let [clip_a, clip_b, clip_c] = clipped;
+    // A's interval stays inside the physical set: the A for which some B of B's interval
+    // gives a curve that never shrinks or turns negative (B > 2: A ≤ 1). The Jacobian
+    // interval is symmetric and can reach past it; the profile never does.
+    let a_physical = physical_a_range(ci_b, &grid, opts.a_limit);
+    let a_at_bound = [ci_a[0] < a_physical[0], ci_a[1] > a_physical[1]];
+    let ci_a = [ci_a[0].max(a_physical[0]), ci_a[1].min(a_physical[1])];
+    let mut wald = wald;
+    wald.a = [wald.a[0].max(a_physical[0]), wald.a[1].min(a_physical[1])];
 
     // Per-run and overall quality.
     let mut runs = Vec::with_capacity(record.runs.len());
@@ -438,13 +479,15 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
         r_squared,
         rss: rss_all,
         samples: n,
-        parameters: cov.cov.nrows(),
+        parameters: cov.parameters(),
         confidence_95: Intervals {
             a: ci_a,
             b: ci_b,
             c: ci_c,
         },
         confidence_95_method: methods,
+        confidence_95_a_physical: a_physical,
+        confidence_95_a_at_physical_bound: a_at_bound,
         confidence_95_profile: Intervals {
             a: profiles[0].unwrap_or([f64::NAN; 2]),
             b: profiles[1].unwrap_or([f64::NAN; 2]),
@@ -477,6 +520,23 @@ pub fn fit(record: &Record, opts: &SearchOptions) -> Result<FitResult, FitError>
     Ok(result)
 }
 
+/// The union over B in `b_ci` of the physical interval of A ([`inner::feasible_a`]): its
+/// ends are monotone in B on each side of B = 2 (where every |A| ≤ a_limit is physical), so
+/// the ends of `b_ci`, B = 2 when inside, and a fine grid between give it exactly.
+fn physical_a_range(b_ci: [f64; 2], grid: &[f64], a_limit: f64) -> [f64; 2] {
+    let (b_lo, b_hi) = (b_ci[0].min(b_ci[1]), b_ci[0].max(b_ci[1]));
+    let mut bs: Vec<f64> = (0..=200)
+        .map(|k| b_lo + (b_hi - b_lo) * f64::from(k) / 200.0)
+        .collect();
+    if b_lo <= 2.0 && 2.0 <= b_hi {
+        bs.push(2.0);
+    }
+    bs.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |acc, &b| {
+        let (lo, hi) = inner::feasible_a(b, grid, a_limit);
+        [acc[0].min(lo), acc[1].max(hi)]
+    })
+}
+
 fn final_full_drag_areas(
     data: &inner::Prepared,
     record: &Record,
@@ -492,21 +552,19 @@ fn final_full_drag_areas(
     if unknown.is_empty() {
         return Ok(d);
     }
+    // One separable QP (each run its own D ≥ 0), built with diagonal matrices: O(runs).
     let k = unknown.len();
-    let mut p = vec![0.0; k * k];
+    let mut p = vec![0.0; k];
     let mut q = vec![0.0; k];
-    let mut g = vec![0.0; k * k];
-    let h = vec![0.0; k];
     for (i, &r) in unknown.iter().enumerate() {
         let s = inner::Sums::of(&data.runs[r], b, c.ln());
         let (yf, ff) = (s.syg + a * s.syh, s.sgg + 2.0 * a * s.sgh + a * a * s.shh);
         // Scale each run's objective to order one (does not move the optimum).
         let w = 1.0 / ff.max(f64::MIN_POSITIVE);
-        p[i * k + i] = 2.0 * ff * w;
+        p[i] = 2.0 * ff * w;
         q[i] = -2.0 * yf * w;
-        g[i * k + i] = -1.0;
     }
-    let x = qp::solve(&p, &q, &g, &h)?;
+    let x = qp::solve_separable(&p, &q, &vec![0.0; k])?;
     for (i, &r) in unknown.iter().enumerate() {
         let v = x[i];
         // The QP and the closed form must agree; a clarabel value at the bound is ≈1e-10.
@@ -602,6 +660,22 @@ fn verdict(
                 }
             }
         }
+    }
+    let [lo_cut, hi_cut] = res.confidence_95_a_at_physical_bound;
+    if lo_cut || hi_cut {
+        let ends: Vec<String> = [
+            lo_cut.then(|| format!("A ≥ {:.4}", res.confidence_95_a_physical[0])),
+            hi_cut.then(|| format!("A ≤ {:.4}", res.confidence_95_a_physical[1])),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        v.push(format!(
+            "the 95 % interval of A is cut at its physical bound {} (for B in [{:.4}, {:.4}] a larger |A| makes the curve shrink or turn negative during filling)",
+            ends.join(" and "),
+            res.confidence_95.b[0],
+            res.confidence_95.b[1]
+        ));
     }
     if res.a_at_physical_limit {
         v.push(format!(

@@ -29,6 +29,7 @@ use std::cell::{Cell, RefCell};
 use argmin::core::CostFunction;
 use nalgebra::Vector2;
 
+use crate::budget::Budget;
 use crate::error::FitError;
 use crate::inner::{self, Prepared, Sums};
 use crate::search;
@@ -74,6 +75,8 @@ pub struct Setup<'a> {
     /// (A, optimal (B, ln C)) of the fixed-A problems solved so far, starting with the
     /// optimum itself (warm starts).
     pub solved: RefCell<Vec<(f64, Vector2<f64>)>>,
+    /// The fit's bound on work (checked at every profile point).
+    pub budget: &'a Budget,
 }
 
 impl Setup<'_> {
@@ -139,6 +142,13 @@ impl Setup<'_> {
 
     /// RSS_p of constant `k` (0 = A, 1 = B, 2 = ln C) at value `v`.
     fn rss_profile(&self, k: usize, v: f64) -> Result<f64, FitError> {
+        self.budget.charge(
+            [
+                "profile interval of A",
+                "profile interval of B",
+                "profile interval of C",
+            ][k],
+        )?;
         let err = RefCell::new(None);
         let solve = |b: f64, ln_c: f64| match inner::solve(self.data, b, ln_c, self.grid, self.a_limit) {
             Ok(i) => i.rss,
@@ -361,7 +371,7 @@ impl CostFunction for &FixedA<'_, '_> {
         let b = self.project_b(b_box);
         let penalty = 100.0 * ((p[0] - b).abs() / self.sd[0] + (p[1] - l).abs() / self.sd[1]);
         Ok(match s.rss_fixed_a(self.a, b, l) {
-            Some(rss) => {
+            Some(rss) if rss.is_finite() => {
                 if rss < self.best.get() {
                     self.best.set(rss);
                 }
@@ -370,7 +380,7 @@ impl CostFunction for &FixedA<'_, '_> {
                 ((rss - s.rss_min).max(0.0) / s.delta).ln_1p() + penalty
             }
             // Not physical even at the projection (A beyond the search limit).
-            None => 1e6 + penalty,
+            _ => 1e6 + penalty,
         })
     }
 }

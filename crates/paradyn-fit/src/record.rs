@@ -44,6 +44,9 @@ impl Run {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
     pub runs: Vec<Run>,
+    /// The column the drag areas were read from: `drag_area`, or `force` when they are
+    /// `force / dynamic_pressure` (named in messages about the measured values).
+    pub measured: &'static str,
 }
 
 impl Record {
@@ -346,7 +349,11 @@ pub fn parse_csv<R: Read>(reader: R) -> Result<Record, FitError> {
             });
         }
     }
-    Ok(Record { runs })
+    let measured = match cols.measurement {
+        Measurement::DragArea(_) => "drag_area",
+        Measurement::ForceOverQ { .. } => "force",
+    };
+    Ok(Record { runs, measured })
 }
 
 fn csv_error(e: &csv::Error) -> FitError {

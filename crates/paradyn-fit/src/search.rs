@@ -15,6 +15,7 @@ use argmin::core::{CostFunction, Executor, State, TerminationReason, Termination
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::Vector2;
 
+use crate::budget::Budget;
 use crate::error::FitError;
 use crate::inner::{self, Prepared};
 
@@ -31,6 +32,11 @@ pub struct SearchOptions {
     pub max_restarts: usize,
     /// Samples kept for the coarse grid (the record is thinned above this).
     pub grid_samples: usize,
+    /// Wall-clock limit of the whole fit (search and intervals); beyond it the fit ends in
+    /// [`FitError::TimeLimit`].
+    pub time_limit: std::time::Duration,
+    /// Inner solves (one per (B, C) point) allowed in the whole fit.
+    pub max_evaluations: u64,
 }
 
 impl Default for SearchOptions {
@@ -41,6 +47,8 @@ impl Default for SearchOptions {
             max_iters: 1000,
             max_restarts: 6,
             grid_samples: 3000,
+            time_limit: std::time::Duration::from_secs(600),
+            max_evaluations: 2_000_000,
         }
     }
 }
@@ -77,15 +85,35 @@ struct Outer<'a> {
     bounds: Box2,
     error: &'a RefCell<Option<FitError>>,
     evaluations: &'a Cell<u64>,
+    budget: &'a Budget,
 }
 
 impl Outer<'_> {
     fn eval(&self, b: f64, ln_c: f64) -> f64 {
+        // After an error every point costs the same: the simplex collapses at once and the
+        // caller reports the error.
+        if self.error.borrow().is_some() {
+            return 1e10;
+        }
+        if let Err(e) = self.budget.charge("outer search over (B, C)") {
+            *self.error.borrow_mut() = Some(e);
+            return 1e10;
+        }
         self.evaluations.set(self.evaluations.get() + 1);
         let cb = b.clamp(self.bounds.b.0, self.bounds.b.1);
         let cc = ln_c.clamp(self.bounds.ln_c.0, self.bounds.ln_c.1);
         let outside = (cb - b).abs() + (cc - ln_c).abs();
         match inner::solve(self.data, cb, cc, self.grid, self.a_limit) {
+            Ok(i) if !(i.rss / self.data.syy).is_finite() => {
+                *self.error.borrow_mut() = Some(FitError::Optimiser {
+                    stage: "outer search over (B, C)".into(),
+                    message: format!(
+                        "the residual sum of squares is not finite at B = {cb}, C = {} (every drag area zero?)",
+                        cc.exp()
+                    ),
+                });
+                1e10
+            }
             Ok(i) => {
                 let cost = i.rss / self.data.syy;
                 if outside > 0.0 {
@@ -126,6 +154,8 @@ pub fn search(
     thin: &Prepared,
     bounds: Box2,
     opts: &SearchOptions,
+    budget: &Budget,
+    progress: &dyn Fn(&str),
 ) -> Result<Found, FitError> {
     let grid = inner::tau_grid();
     let error = RefCell::new(None);
@@ -137,6 +167,7 @@ pub fn search(
         bounds,
         error: &error,
         evaluations: &evaluations,
+        budget,
     };
 
     // 1. Coarse grid on the thinned data.
@@ -167,7 +198,8 @@ pub fn search(
 
     // 2. Nelder–Mead from each start on the full data.
     let mut best: Option<(Vector2<f64>, f64)> = None;
-    for &(i, j) in &starts {
+    for (n, &(i, j)) in starts.iter().enumerate() {
+        progress(&format!("Nelder–Mead from start {} of {}", n + 1, starts.len()));
         let x0 = Vector2::new(bs[i], bounds.ln_c.0 + c_step * j as f64);
         let step = Vector2::new(0.25, 0.5 * c_step);
         let (x, f) = nelder_mead(outer(full), x0, step, opts.max_iters, 1e-15, &error)?;
@@ -181,6 +213,7 @@ pub fn search(
     })?;
 
     // 3. Polish: restart with a small simplex until the cost stops improving.
+    progress("polishing the optimum");
     let mut improved = false;
     for k in 0..opts.max_restarts {
         let scale = 0.02 / (1u32 << k.min(20)) as f64;
@@ -229,9 +262,13 @@ where
         x0 + Vector2::new(step[0], 0.0),
         x0 + Vector2::new(0.0, step[1]),
     ];
-    let optimiser = |e: argmin::core::Error| FitError::Optimiser {
-        stage: "outer search (Nelder–Mead)".into(),
-        message: e.to_string(),
+    // argmin's own text ("Potential bug … please file a report on argmin") is no answer for
+    // a user: say what failed in our terms.
+    let optimiser = |_: argmin::core::Error| {
+        FitError::Optimiser {
+        stage: "Nelder–Mead search over (B, C)".into(),
+        message: "the simplex could not continue (its costs are not comparable: not finite, or the data do not change with B and C)".into(),
+    }
     };
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(sd_tolerance)

@@ -9,7 +9,7 @@
 //! tunnel noise that is not white). Intervals are `±t₀.₉₇₅(N−p)·σ`. Directions the data do not
 //! determine (tiny eigenvalues of the scaled JᵀJ) get an enormous variance, which the caller
 //! clips to the search box and reports as not determined.
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{Matrix3, Vector3};
 use paradyn_sim::filling::{s_star, s_star_rate};
 
 use crate::record::Record;
@@ -47,12 +47,13 @@ pub fn point(a: f64, b: f64, c: f64, d: f64, rate: f64, t: f64) -> Point {
     }
 }
 
-/// Covariance of all parameters and the diagnostics behind it.
+/// Variances of all parameters and the diagnostics behind them.
 pub struct Covariance {
-    /// p×p, order A, B, C, then fitted (CdS)₀ in run order.
-    pub cov: DMatrix<f64>,
-    /// Classical correlation matrix (same order).
-    pub corr: DMatrix<f64>,
+    /// Variance of each parameter (the diagonal of the covariance), order A, B, C, then the
+    /// fitted (CdS)₀ in run order.
+    pub variance: Vec<f64>,
+    /// Classical correlation matrix of A, B, C.
+    pub corr: Matrix3<f64>,
     /// Lag-one correlation of residuals within runs.
     pub rho: f64,
     /// Degrees of freedom N − p.
@@ -61,36 +62,62 @@ pub struct Covariance {
     pub conditioning: f64,
 }
 
-/// `fitted[r]` says whether run r's (CdS)₀ is a parameter; `d[r]` is its value.
-pub fn covariance(record: &Record, a: f64, b: f64, c: f64, d: &[f64], fitted: &[bool]) -> Covariance {
-    let mut col = vec![usize::MAX; d.len()];
-    let mut p = 3;
-    for (r, &f) in fitted.iter().enumerate() {
-        if f {
-            col[r] = p;
-            p += 1;
-        }
+impl Covariance {
+    /// Number of parameters p.
+    pub fn parameters(&self) -> usize {
+        self.variance.len()
     }
-    let mut jtj = DMatrix::<f64>::zeros(p, p);
-    let mut meat = DMatrix::<f64>::zeros(p, p);
+}
+
+/// Sums of one fitted run's (CdS)₀ column against the constants: `JᵀJ` and `Jᵀdiag(r²)J`
+/// entries of the arrow structure (each sample touches A, B, C and its own run only).
+#[derive(Clone, Copy)]
+struct RunBlock {
+    /// Σ g_d², Σ r² g_d².
+    dd: f64,
+    meat_dd: f64,
+    /// Σ g_θ g_d, Σ r² g_θ g_d.
+    td: Vector3<f64>,
+    meat_td: Vector3<f64>,
+}
+
+/// `fitted[r]` says whether run r's (CdS)₀ is a parameter; `d[r]` is its value.
+///
+/// `JᵀJ` has the arrow structure `[[E, F], [Fᵀ, D]]` with `E` 3×3 (A, B, C), `D` diagonal
+/// (one (CdS)₀ per fitted run) and `F` 3×k, and so has the meat `Jᵀdiag(r²)J` of the
+/// sandwich. Both are formed in `O(N)` and inverted through the 3×3 Schur complement
+/// `E − F D⁻¹ Fᵀ`, so the cost is `O(N + k)`, not the `O(N k² + k³)` of the dense matrices;
+/// the numbers are those of the dense formulas (unit test
+/// `block_covariance_equals_the_dense_formulas`).
+pub fn covariance(record: &Record, a: f64, b: f64, c: f64, d: &[f64], fitted: &[bool]) -> Covariance {
+    let mut e = Matrix3::<f64>::zeros();
+    let mut meat_e = Matrix3::<f64>::zeros();
+    let mut blocks: Vec<RunBlock> = Vec::new();
     let (mut rss, mut n) = (0.0, 0usize);
     let (mut lag, mut lag0) = (0.0, 0.0);
-    let mut row = DVector::<f64>::zeros(p);
     for (r, run) in record.runs.iter().enumerate() {
         let rate = run.rate();
         let mut prev: Option<f64> = None;
+        let mut blk = RunBlock {
+            dd: 0.0,
+            meat_dd: 0.0,
+            td: Vector3::zeros(),
+            meat_td: Vector3::zeros(),
+        };
         for (&t, &y) in run.time.iter().zip(&run.drag_area) {
             let pt = point(a, b, c, d[r], rate, t);
             let res = y - pt.value;
-            row.fill(0.0);
-            row[0] = pt.grad[0];
-            row[1] = pt.grad[1];
-            row[2] = pt.grad[2];
-            if col[r] != usize::MAX {
-                row[col[r]] = pt.grad[3];
+            let g = Vector3::new(pt.grad[0], pt.grad[1], pt.grad[2]);
+            let outer = g * g.transpose();
+            e += outer;
+            meat_e += outer * (res * res);
+            if fitted[r] {
+                let gd = pt.grad[3];
+                blk.dd += gd * gd;
+                blk.meat_dd += res * res * gd * gd;
+                blk.td += g * gd;
+                blk.meat_td += g * (res * res * gd);
             }
-            jtj.ger(1.0, &row, &row, 1.0);
-            meat.ger(res * res, &row, &row, 1.0);
             rss += res * res;
             n += 1;
             if let Some(pr) = prev {
@@ -99,7 +126,11 @@ pub fn covariance(record: &Record, a: f64, b: f64, c: f64, d: &[f64], fitted: &[
             }
             prev = Some(res);
         }
+        if fitted[r] {
+            blocks.push(blk);
+        }
     }
+    let p = 3 + blocks.len();
     let dof = n.saturating_sub(p).max(1);
     let s2 = rss / dof as f64;
     let rho = if lag0 > 0.0 {
@@ -109,55 +140,183 @@ pub fn covariance(record: &Record, a: f64, b: f64, c: f64, d: &[f64], fitted: &[
     };
     let inflate = if rho > 0.0 { (1.0 + rho) / (1.0 - rho) } else { 1.0 };
 
-    // Scale to unit diagonal, invert through the eigen-decomposition with a floor.
-    let scale: Vec<f64> = (0..p)
-        .map(|i| {
-            let v = jtj[(i, i)];
-            if v > 0.0 {
-                1.0 / v.sqrt()
-            } else {
-                1.0
-            }
-        })
+    // Scale to unit diagonal (as the dense version did): θ scales and one per run.
+    let unit = |v: f64| if v > 0.0 { 1.0 / v.sqrt() } else { 1.0 };
+    let st = Vector3::new(unit(e[(0, 0)]), unit(e[(1, 1)]), unit(e[(2, 2)]));
+    let sd: Vec<f64> = blocks.iter().map(|bk| unit(bk.dd)).collect();
+    let sc = Matrix3::from_diagonal(&st);
+    let e_s = sc * e * sc;
+    let meat_e_s = sc * meat_e * sc;
+    // Scaled blocks: F̂_r, the d-diagonal (1, or 0 for an all-zero column), the meat.
+    let f_s: Vec<Vector3<f64>> = blocks
+        .iter()
+        .zip(&sd)
+        .map(|(bk, &s)| st.component_mul(&bk.td) * s)
         .collect();
-    let sm = DMatrix::from_fn(p, p, |i, j| jtj[(i, j)] * scale[i] * scale[j]);
-    let eig = sm.symmetric_eigen();
-    let lmax = eig.eigenvalues.iter().fold(0.0f64, |m, &l| m.max(l));
-    let lmin = eig.eigenvalues.iter().fold(f64::INFINITY, |m, &l| m.min(l));
+    let dd_s: Vec<f64> = blocks.iter().zip(&sd).map(|(bk, &s)| bk.dd * s * s).collect();
+    let meat_td_s: Vec<Vector3<f64>> = blocks
+        .iter()
+        .zip(&sd)
+        .map(|(bk, &s)| st.component_mul(&bk.meat_td) * s)
+        .collect();
+    let meat_dd_s: Vec<f64> = blocks
+        .iter()
+        .zip(&sd)
+        .map(|(bk, &s)| bk.meat_dd * s * s)
+        .collect();
+
+    // Eigenvalue range of the scaled JᵀJ, and the floor the dense version put on its
+    // eigenvalues before inverting (1e-14 of the largest).
+    // (A run whose (CdS)₀ column is all zero adds the eigenvalue 0 and is left out.)
+    let live: Vec<usize> = (0..dd_s.len()).filter(|&r| dd_s[r] > 0.0).collect();
+    let f_live: Vec<Vector3<f64>> = live.iter().map(|&r| f_s[r]).collect();
+    let d_live: Vec<f64> = live.iter().map(|&r| dd_s[r]).collect();
+    let (mut lmin, mut lmax) = arrow_eigen_range(&e_s, &f_live, &d_live);
+    if live.len() < dd_s.len() {
+        (lmin, lmax) = (lmin.min(0.0), lmax.max(0.0));
+    }
     let floor = (lmax * 1e-14).max(f64::MIN_POSITIVE);
-    let inv_eig = DMatrix::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l.max(floor)));
-    let sinv = &eig.eigenvectors * inv_eig * eig.eigenvectors.transpose();
-    let inv = DMatrix::from_fn(p, p, |i, j| sinv[(i, j)] * scale[i] * scale[j]);
-    let classical = &inv * s2;
-    let sandwich = &inv * &meat * &inv * (n as f64 / dof as f64);
-    let mut cov = classical.clone();
-    for i in 0..p {
-        let ratio = if classical[(i, i)] > 0.0 {
-            (sandwich[(i, i)] / classical[(i, i)]).max(1.0)
-        } else {
-            1.0
-        };
-        for j in 0..p {
-            cov[(i, j)] *= ratio.sqrt();
-            cov[(j, i)] *= ratio.sqrt();
+
+    // Schur complement Ŝ = Ê − Σ F̂ F̂ᵀ / d̂ and its (floored) inverse P = (M̂⁻¹)_θθ.
+    let mut schur = e_s;
+    for (f, &dd) in f_s.iter().zip(&dd_s) {
+        if dd > 0.0 {
+            schur -= f * f.transpose() / dd;
         }
     }
-    cov *= inflate;
-    let corr = DMatrix::from_fn(p, p, |i, j| {
-        let den = (classical[(i, i)] * classical[(j, j)]).sqrt();
+    let eig = schur.symmetric_eigen();
+    let pinv = eig.eigenvectors
+        * Matrix3::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l.max(floor)))
+        * eig.eigenvectors.transpose();
+    let inv_dd = |dd: f64| 1.0 / dd.max(floor);
+
+    // T = M̂θθ − H − Hᵀ + K with H = Σ G_r meat_tdᵀ, K = Σ meat_dd G_r G_rᵀ, G_r = F̂_r/d̂_r:
+    // the quadratic form of the sandwich on the θ part of a column of M̂⁻¹.
+    let mut h = Matrix3::<f64>::zeros();
+    let mut k = Matrix3::<f64>::zeros();
+    let gs: Vec<Vector3<f64>> = f_s.iter().zip(&dd_s).map(|(f, &dd)| f * inv_dd(dd)).collect();
+    for ((g, mt), &md) in gs.iter().zip(&meat_td_s).zip(&meat_dd_s) {
+        h += g * mt.transpose();
+        k += g * g.transpose() * md;
+    }
+    let t = meat_e_s - h - h.transpose() + k;
+
+    // Diagonals, scaled: classical (M̂⁻¹)_ii and sandwich (M̂⁻¹ meat M̂⁻¹)_ii.
+    let mut inv_diag = Vec::with_capacity(p);
+    let mut sw_diag = Vec::with_capacity(p);
+    for i in 0..3 {
+        let u = pinv.column(i).into_owned();
+        inv_diag.push(pinv[(i, i)]);
+        sw_diag.push(u.dot(&(t * u)));
+    }
+    for (r, g) in gs.iter().enumerate() {
+        // Column of M̂⁻¹ for run r: θ part −q, d part e_r/d̂_r + G_sᵀ q over s, q = P G_r.
+        let q = pinv * g;
+        let id = inv_dd(dd_s[r]);
+        inv_diag.push(id + g.dot(&q));
+        sw_diag.push(
+            q.dot(&(t * q)) - 2.0 * id * meat_td_s[r].dot(&q) + meat_dd_s[r] * id * (id + 2.0 * g.dot(&q)),
+        );
+    }
+    let scales: Vec<f64> = st.iter().copied().chain(sd.iter().copied()).collect();
+    let variance = (0..p)
+        .map(|i| {
+            let classical = inv_diag[i] * s2;
+            let sandwich = sw_diag[i] * (n as f64 / dof as f64);
+            let ratio = if classical > 0.0 {
+                (sandwich / classical).max(1.0)
+            } else {
+                1.0
+            };
+            classical * ratio * inflate * scales[i] * scales[i]
+        })
+        .collect();
+    let corr = Matrix3::from_fn(|i, j| {
+        let den = (pinv[(i, i)] * pinv[(j, j)]).sqrt();
         if den > 0.0 {
-            classical[(i, j)] / den
+            pinv[(i, j)] / den
         } else {
             0.0
         }
     });
     Covariance {
-        cov,
+        variance,
         corr,
         rho,
         dof,
         conditioning: if lmax > 0.0 { lmin.max(0.0) / lmax } else { 0.0 },
     }
+}
+
+/// Smallest and largest eigenvalue of the symmetric arrow matrix `M = [[E, F], [Fᵀ, diag(d)]]`
+/// (`E` 3×3, column r of `F` is `f[r]`, every `d[r]` 1 or 0 after scaling) without forming it.
+///
+/// `M − λI` is positive definite exactly when every `d_r − λ > 0` and the Schur complement
+/// `G(λ) = E − λI − Σ f_r f_rᵀ/(d_r − λ)` is; `G` decreases (in the matrix order) as λ grows
+/// below min d, so the smallest eigenvalue is the root of `λ_min(G(λ)) = 0` below min d (or
+/// min d itself), found by bisection; the largest likewise from above max d.
+fn arrow_eigen_range(e: &Matrix3<f64>, f: &[Vector3<f64>], d: &[f64]) -> (f64, f64) {
+    let g = |lambda: f64| {
+        let mut m = e - Matrix3::identity() * lambda;
+        for (fr, &dr) in f.iter().zip(d) {
+            m -= fr * fr.transpose() / (dr - lambda);
+        }
+        m.symmetric_eigen().eigenvalues
+    };
+    let e_eig = e.symmetric_eigen().eigenvalues;
+    let d_min = d.iter().copied().fold(f64::INFINITY, f64::min);
+    let d_max = d.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if d.is_empty() {
+        return (e_eig.min(), e_eig.max());
+    }
+    // Gershgorin bounds of the whole matrix.
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for i in 0..3 {
+        let off: f64 = (0..3).filter(|&j| j != i).map(|j| e[(i, j)].abs()).sum::<f64>()
+            + f.iter().map(|fr| fr[i].abs()).sum::<f64>();
+        lo = lo.min(e[(i, i)] - off);
+        hi = hi.max(e[(i, i)] + off);
+    }
+    for (fr, &dr) in f.iter().zip(d) {
+        let off = fr.abs().sum();
+        lo = lo.min(dr - off);
+        hi = hi.max(dr + off);
+    }
+    // Smallest: largest λ < d_min with G(λ) positive definite.
+    let lmin = {
+        // Below the Gershgorin bound M − λI, hence G(λ), is positive definite.
+        let (mut a, mut b) = (lo.min(d_min) - 1.0, d_min);
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                break;
+            }
+            if g(m).min() > 0.0 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        a
+    };
+    // Largest: smallest λ > d_max with G(λ) negative definite.
+    let lmax = {
+        let (mut a, mut b) = (d_max, hi.max(d_max) + 1.0);
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                break;
+            }
+            if g(m).max() < 0.0 {
+                b = m;
+            } else {
+                a = m;
+            }
+        }
+        b
+    };
+    (lmin, lmax)
 }
 
 /// Two-sided 95 % quantile of Student's t with `nu` degrees of freedom (Cornish–Fisher
@@ -185,6 +344,146 @@ pub fn t975(nu: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// The dense formulas of the first version (p×p matrices), kept as the reference of
+    /// the block computation.
+    /// `fitted[r]` says whether run r's (CdS)₀ is a parameter; `d[r]` is its value.
+    fn dense_covariance(
+        record: &Record,
+        a: f64,
+        b: f64,
+        c: f64,
+        d: &[f64],
+        fitted: &[bool],
+    ) -> (Vec<f64>, DMatrix<f64>, f64) {
+        let mut col = vec![usize::MAX; d.len()];
+        let mut p = 3;
+        for (r, &f) in fitted.iter().enumerate() {
+            if f {
+                col[r] = p;
+                p += 1;
+            }
+        }
+        let mut jtj = DMatrix::<f64>::zeros(p, p);
+        let mut meat = DMatrix::<f64>::zeros(p, p);
+        let (mut rss, mut n) = (0.0, 0usize);
+        let (mut lag, mut lag0) = (0.0, 0.0);
+        let mut row = DVector::<f64>::zeros(p);
+        for (r, run) in record.runs.iter().enumerate() {
+            let rate = run.rate();
+            let mut prev: Option<f64> = None;
+            for (&t, &y) in run.time.iter().zip(&run.drag_area) {
+                let pt = point(a, b, c, d[r], rate, t);
+                let res = y - pt.value;
+                row.fill(0.0);
+                row[0] = pt.grad[0];
+                row[1] = pt.grad[1];
+                row[2] = pt.grad[2];
+                if col[r] != usize::MAX {
+                    row[col[r]] = pt.grad[3];
+                }
+                jtj.ger(1.0, &row, &row, 1.0);
+                meat.ger(res * res, &row, &row, 1.0);
+                rss += res * res;
+                n += 1;
+                if let Some(pr) = prev {
+                    lag += res * pr;
+                    lag0 += res * res;
+                }
+                prev = Some(res);
+            }
+        }
+        let dof = n.saturating_sub(p).max(1);
+        let s2 = rss / dof as f64;
+        let rho = if lag0 > 0.0 {
+            (lag / lag0).clamp(-0.99, 0.99)
+        } else {
+            0.0
+        };
+        let inflate = if rho > 0.0 { (1.0 + rho) / (1.0 - rho) } else { 1.0 };
+
+        // Scale to unit diagonal, invert through the eigen-decomposition with a floor.
+        let scale: Vec<f64> = (0..p)
+            .map(|i| {
+                let v = jtj[(i, i)];
+                if v > 0.0 {
+                    1.0 / v.sqrt()
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let sm = DMatrix::from_fn(p, p, |i, j| jtj[(i, j)] * scale[i] * scale[j]);
+        let eig = sm.symmetric_eigen();
+        let lmax = eig.eigenvalues.iter().fold(0.0f64, |m, &l| m.max(l));
+        let lmin = eig.eigenvalues.iter().fold(f64::INFINITY, |m, &l| m.min(l));
+        let floor = (lmax * 1e-14).max(f64::MIN_POSITIVE);
+        let inv_eig = DMatrix::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l.max(floor)));
+        let sinv = &eig.eigenvectors * inv_eig * eig.eigenvectors.transpose();
+        let inv = DMatrix::from_fn(p, p, |i, j| sinv[(i, j)] * scale[i] * scale[j]);
+        let classical = &inv * s2;
+        let sandwich = &inv * &meat * &inv * (n as f64 / dof as f64);
+        let mut cov = classical.clone();
+        for i in 0..p {
+            let ratio = if classical[(i, i)] > 0.0 {
+                (sandwich[(i, i)] / classical[(i, i)]).max(1.0)
+            } else {
+                1.0
+            };
+            for j in 0..p {
+                cov[(i, j)] *= ratio.sqrt();
+                cov[(j, i)] *= ratio.sqrt();
+            }
+        }
+        cov *= inflate;
+        let corr = DMatrix::from_fn(p, p, |i, j| {
+            let den = (classical[(i, i)] * classical[(j, j)]).sqrt();
+            if den > 0.0 {
+                classical[(i, j)] / den
+            } else {
+                0.0
+            }
+        });
+        let variance = (0..p).map(|i| cov[(i, i)]).collect();
+        (
+            variance,
+            corr,
+            if lmax > 0.0 { lmin.max(0.0) / lmax } else { 0.0 },
+        )
+    }
+
+    #[test]
+    fn block_covariance_equals_the_dense_formulas() {
+        // Four runs, one with its (CdS)₀ given; a noisy record slightly off the optimum
+        // (so the residuals, and the sandwich, are not trivial).
+        let mut specs = crate::synth::drag_chute_runs(&[20.0, 35.0, 50.0, 65.0], 40, 1.5, 0.3);
+        specs[2].canopy_area = 30.0;
+        let mut rec = crate::synth::record(&specs, 0.8, 2.6, 2.2, 7, false);
+        rec.runs[1].full_drag_area = Some(30.0);
+        let fitted = [true, false, true, true];
+        let d = [30.2, 30.0, 29.7, 30.5];
+        let (a, b, c) = (0.82, 2.55, 2.25);
+        let blk = covariance(&rec, a, b, c, &d, &fitted);
+        let (var, corr, cond) = dense_covariance(&rec, a, b, c, &d, &fitted);
+        assert_eq!(blk.variance.len(), var.len());
+        for (i, (x, y)) in blk.variance.iter().zip(&var).enumerate() {
+            assert!(
+                (x - y).abs() <= 1e-9 * y.abs(),
+                "variance {i}: block {x} dense {y}"
+            );
+        }
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((blk.corr[(i, j)] - corr[(i, j)]).abs() < 1e-10, "corr {i}{j}");
+            }
+        }
+        assert!(
+            (blk.conditioning - cond).abs() <= 1e-8 * cond,
+            "{} {cond}",
+            blk.conditioning
+        );
+    }
 
     #[test]
     fn t_quantiles_match_tables() {

@@ -66,6 +66,23 @@ pub fn drag_chute_runs(speeds: &[f64], samples: usize, span: f64, noise: f64) ->
         .collect()
 }
 
+/// `runs` runs of the paper's drag chute at 20–65 m/s (cycling in steps of 5 m/s), named
+/// `r0001`, `r0002`, …, `samples` samples each to 1.5 fill times, noise 0.3 m²: the
+/// many-runs performance case.
+pub fn many_runs(runs: usize, samples: usize) -> Vec<RunSpec> {
+    (0..runs)
+        .map(|k| RunSpec {
+            name: format!("r{:04}", k + 1),
+            velocity: 20.0 + 5.0 * (k % 10) as f64,
+            canopy_area: 40.5,
+            full_drag_area: 0.75 * 40.5,
+            samples,
+            span: 1.5,
+            noise: 0.3,
+        })
+        .collect()
+}
+
 /// A record from `shape(τ)` (use `s_star` for the model's own family) with noise.
 /// `give_full` puts each run's true (CdS)₀ into the record.
 pub fn record_with_shape(
@@ -100,7 +117,10 @@ pub fn record_with_shape(
             run
         })
         .collect();
-    let mut record = Record { runs };
+    let mut record = Record {
+        runs,
+        measured: "drag_area",
+    };
     let mut line = 2;
     for run in &mut record.runs {
         for l in &mut run.lines {

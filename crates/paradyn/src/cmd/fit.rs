@@ -33,6 +33,9 @@ pub struct FitCommand {
     /// The parachute (its `name` in the scenario's `parachutes`) whose `filling` is written.
     #[arg(long, value_name = "NAME", requires = "write_config")]
     pub parachute: Option<String>,
+    /// Wall-clock limit of the fit in seconds; a fit still running then ends with exit 1.
+    #[arg(long, value_name = "SECONDS", default_value_t = 600.0)]
+    pub time_limit: f64,
 }
 
 /// Points of one run drawn in a figure at most (the residual CSV keeps them all).
@@ -40,10 +43,18 @@ const PLOT_POINTS: usize = 400;
 
 pub fn run(c: &FitCommand) -> Result<ExitCode> {
     let csv_name = c.csv.display().to_string();
+    if !(c.time_limit.is_finite() && c.time_limit >= 0.0 && c.time_limit <= 1e9) {
+        return Err(CliError::input(format!(
+            "--time-limit: expected a number of seconds between 0 and 1e9, got {}",
+            c.time_limit
+        )));
+    }
     let file =
         fs::File::open(&c.csv).map_err(|e| CliError::input(format!("{csv_name}: cannot open: {e}")))?;
     let record = paradyn_fit::parse_csv(std::io::BufReader::new(file))
         .map_err(|e| CliError::input(format!("{csv_name}: {e}")))?;
+    // Data that cannot determine the constants are refused before anything is created.
+    paradyn_fit::degenerate::check(&record).map_err(|e| CliError::input(format!("{csv_name}: {e}")))?;
 
     // Check the scenario before fitting, so a bad --write-config fails fast and writes nothing.
     let config = match (&c.write_config, &c.parachute) {
@@ -58,8 +69,15 @@ pub fn run(c: &FitCommand) -> Result<ExitCode> {
     };
     let out = c.out.as_deref().map(OutDir::create).transpose()?;
 
-    let result = paradyn_fit::fit(&record, &SearchOptions::default())
-        .map_err(|e| CliError::failed(format!("{csv_name}: fit failed: {e}")))?;
+    let opts = SearchOptions {
+        time_limit: std::time::Duration::from_secs_f64(c.time_limit),
+        ..SearchOptions::default()
+    };
+    let result = fit_with_bar(&record, &opts).map_err(|e| match e {
+        // Well-formed data that cannot determine the constants: an input error.
+        paradyn_fit::FitError::Degenerate { .. } => CliError::input(format!("{csv_name}: {e}")),
+        _ => CliError::failed(format!("{csv_name}: fit failed: {e}")),
+    })?;
     let json = serde_json::to_string_pretty(&JsonOut {
         file: &csv_name,
         fit: &result,
@@ -89,6 +107,33 @@ pub fn run(c: &FitCommand) -> Result<ExitCode> {
         Format::Text => output::print(&text_report(&csv_name, &result))?,
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The fit with a progress bar on stderr when it is a terminal (nothing otherwise).
+fn fit_with_bar(
+    record: &Record,
+    opts: &SearchOptions,
+) -> std::result::Result<FitResult, paradyn_fit::FitError> {
+    use std::io::IsTerminal as _;
+    if !std::io::stderr().is_terminal() {
+        return paradyn_fit::fit(record, opts);
+    }
+    let bar = indicatif::ProgressBar::new(paradyn_fit::PROGRESS_STEPS);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}")
+    {
+        bar.set_style(style);
+    }
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let started = std::cell::Cell::new(false);
+    let result = paradyn_fit::fit_with_progress(record, opts, &|stage| {
+        if started.replace(true) {
+            bar.inc(1);
+        }
+        bar.set_message(stage.to_string());
+    });
+    bar.finish_and_clear();
+    result
 }
 
 #[derive(serde::Serialize)]
@@ -157,11 +202,23 @@ fn text_report(file: &str, r: &FitResult) -> String {
     ];
     for (k, (n, v, ci, prof, wald, se)) in rows.into_iter().enumerate() {
         let method = r.confidence_95_method[k];
-        let note = if method == "profile ∪ wald" {
+        let mut note = if method == "profile ∪ wald" {
             String::new()
         } else {
             format!("  ({method})")
         };
+        if k == 0 {
+            let [lo, hi] = r.confidence_95_a_at_physical_bound;
+            let which = match (lo, hi) {
+                (true, true) => Some("both ends"),
+                (true, false) => Some("lower end"),
+                (false, true) => Some("upper end"),
+                (false, false) => None,
+            };
+            if let Some(w) = which {
+                let _ = write!(note, "  ({w} at the physical bound)");
+            }
+        }
         let _ = writeln!(
             s,
             "{n:<8} {v:>10.4}     {:<25} {:<24} {:<24} {se:.4}{note}",
