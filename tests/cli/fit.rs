@@ -285,3 +285,191 @@ fn fit_bad_files_exit_2_with_file_and_line() {
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("no/such/file.csv"));
 }
+
+/// One run's rows `run,time,drag_area,velocity,canopy_area` with `f(i, t)` as the drag area.
+fn run_rows(run: &str, v: f64, n: usize, f: impl Fn(usize, f64) -> f64) -> String {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 * 0.05;
+            format!("{run},{t},{},{v},40.5\n", f(i, t))
+        })
+        .collect()
+}
+
+/// S* of the paper's drag chute (A = 1, B = 3, C = 2) at speed `v`, time `t`.
+fn paper_curve(v: f64, t: f64) -> f64 {
+    let tau = (t * v / (2.0 * 40.5f64.sqrt())).min(1.0);
+    30.375 * tau.powi(3)
+}
+
+#[test]
+fn fit_degenerate_records_exit_2_naming_file_and_column() {
+    let dir = scratch("fit-degenerate");
+    // Deterministic "noise" far below a balance's resolution (≤ 1e-9 m²).
+    let tiny = |i: usize| 1e-9 * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
+    let three = |f: &dyn Fn(f64, usize, f64) -> f64| -> String {
+        let mut s = HEAD.to_string();
+        for v in [20.0, 40.0, 60.0] {
+            s += &run_rows(&format!("v{v}"), v, 30, |i, t| f(v, i, t));
+        }
+        s
+    };
+    let force_zero: String =
+        std::iter::once("run,time,force,dynamic_pressure,velocity,canopy_area\n".to_string())
+            .chain((0..30).map(|i| format!("r,{},0,551,30,40.5\n", i as f64 * 0.05)))
+            .collect();
+    let given_zero: String =
+        std::iter::once("run,time,drag_area,velocity,canopy_area,full_drag_area\n".to_string())
+            .chain((0..30).map(|i| format!("r,{},0,30,40.5,30.375\n", i as f64 * 0.05)))
+            .collect();
+    let same_time = format!(
+        "{HEAD}{}{}",
+        (0..8)
+            .map(|i| format!("a,{},3,30,40.5\n", if i == 0 { 0.0 } else { 0.5 }))
+            .collect::<String>(),
+        run_rows("b", 40.0, 30, |_, t| paper_curve(40.0, t))
+    );
+    let one_dead = format!(
+        "{HEAD}{}{}",
+        run_rows("good", 40.0, 30, |_, t| paper_curve(40.0, t)),
+        run_rows("dead", 30.0, 30, |_, t| -0.1 * t)
+    );
+    // (file, text, column named, words that say what is wrong)
+    let cases: Vec<(&str, String, &str, &str)> = vec![
+        (
+            "all-zero.csv",
+            three(&|_, _, _| 0.0),
+            "`drag_area`",
+            "never shows a positive drag area",
+        ),
+        (
+            "given-zero.csv",
+            given_zero,
+            "`drag_area`",
+            "never shows a positive drag area",
+        ),
+        (
+            "force-zero.csv",
+            force_zero,
+            "`force`",
+            "never shows a positive drag area",
+        ),
+        (
+            "one-dead-run.csv",
+            one_dead,
+            "`drag_area`",
+            "run `dead` never shows",
+        ),
+        (
+            "constant.csv",
+            three(&|_, _, _| 30.0),
+            "`drag_area`",
+            "constant within every run",
+        ),
+        (
+            "near-constant.csv",
+            three(&|_, i, _| 30.0 + tiny(i)),
+            "`drag_area`",
+            "constant within every run",
+        ),
+        (
+            "already-open.csv",
+            three(&|_, i, _| if i == 0 { 0.0 } else { 30.0 }),
+            "`drag_area`",
+            "constant within every run",
+        ),
+        ("same-time.csv", same_time, "`time`", "only 1 distinct time"),
+        (
+            "one-sample-per-run.csv",
+            format!("{HEAD}a,0.5,3,20,40.5\nb,0.5,3,40,40.5\nc,0.5,3,60,40.5\n"),
+            "`run`",
+            "at least 5 are needed",
+        ),
+    ];
+    for (name, text, column, words) in cases {
+        let path = write(&dir, name, &text);
+        let out = dir.join(format!("out-{name}"));
+        let r = paradyn(&["fit", &path, "--out", out.to_str().unwrap()]);
+        assert_eq!(r.code, 2, "{name}: {}", r.stderr);
+        assert!(
+            r.stderr.contains(name) && r.stderr.contains(column) && r.stderr.contains(words),
+            "{name}: expected {column} and {words:?} in {}",
+            r.stderr
+        );
+        for internal in ["argmin", "clarabel", "Potential bug", "NumericalError", "Nelder"] {
+            assert!(
+                !r.stderr.contains(internal),
+                "{name}: solver text in {}",
+                r.stderr
+            );
+        }
+        assert_eq!(
+            r.stderr.lines().count(),
+            1,
+            "{name}: one clear error\n{}",
+            r.stderr
+        );
+        assert!(r.stdout.is_empty() && !out.exists(), "{name}: output written");
+    }
+}
+
+#[test]
+fn fit_time_limit_ends_in_exit_1_and_writes_nothing() {
+    let dir = scratch("fit-time-limit");
+    let out = dir.join("out");
+    let r = paradyn(&[
+        "fit",
+        "tests/data/drag-chute-tunnel.csv",
+        "--time-limit",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("time limit of 0 s"), "{}", r.stderr);
+    assert!(r.stdout.is_empty() && !out.exists());
+    let r = paradyn(&["fit", "tests/data/drag-chute-tunnel.csv", "--time-limit=-1"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--time-limit"), "{}", r.stderr);
+}
+
+#[test]
+fn fit_interval_of_a_stays_inside_its_physical_bound() {
+    // The example record (A = 1, B = 3): A's Jacobian interval reached 1.0499 although every
+    // B of B's interval is above 2, where a physical curve needs A ≤ 1. The fit imposes
+    // S* ≥ 0 and dS*/dτ ≥ 0 from τ₁ = 1e-4 on; for B > 2 the binding row is S*(τ₁) ≥ 0:
+    // A(τ₁^B − τ₁²) ≥ −τ₁², i.e. A ≤ 1/(1 − τ₁^(B−2)), largest at the lowest B of the interval.
+    let j = paradyn(&["fit", "tests/data/drag-chute-tunnel.csv", "--format", "json"])
+        .ok()
+        .json();
+    let b_lo = j["confidence_95"]["b"][0].as_f64().unwrap();
+    assert!(b_lo > 2.0, "{b_lo}");
+    let bound = 1.0 / (1.0 - 1e-4f64.powf(b_lo - 2.0));
+    let hi = j["confidence_95"]["a"][1].as_f64().unwrap();
+    let wald_hi = j["confidence_95_wald"]["a"][1].as_f64().unwrap();
+    assert!(
+        hi <= bound + 1e-12 && wald_hi <= bound + 1e-12,
+        "{hi} {wald_hi} > {bound}"
+    );
+    assert!(
+        (hi - bound).abs() < 1e-6,
+        "the bound is active here: {hi} vs {bound}"
+    );
+    assert!(hi < 1.001, "{hi}");
+    assert_eq!(
+        j["confidence_95_a_at_physical_bound"],
+        serde_json::json!([false, true])
+    );
+    assert!((j["confidence_95_a_physical"][1].as_f64().unwrap() - bound).abs() < 1e-6);
+    assert!(
+        j["verdict"].as_array().unwrap().iter().any(|v| v
+            .as_str()
+            .unwrap()
+            .contains("cut at its physical bound A ≤ 1.0002")),
+        "{}",
+        j["verdict"]
+    );
+    let text = paradyn(&["fit", "tests/data/drag-chute-tunnel.csv"]).ok().stdout;
+    let row = text.lines().find(|l| l.starts_with("A ")).unwrap();
+    assert!(row.contains("(upper end at the physical bound)"), "{row}");
+}
