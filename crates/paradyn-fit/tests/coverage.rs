@@ -37,15 +37,81 @@ fn coverage(a: f64, b: f64, c: f64, first_seed: u64, records: u64) -> [u32; 9] {
     hits
 }
 
-/// Cheap sanity check, not a calibration: 20 records per case, and each profile interval
-/// (and each profile interval) must cover the true constant at least 14 times (a 95 % interval misses that often with
-/// probability < 1e-4; the calibration numbers come from the ignored test below).
-#[test]
-fn profile_intervals_cover_the_true_constants_in_a_small_sample() {
+/// Coverage the README and the crate doc claim for the reported (hull) intervals of A, B
+/// and C: between 95.7 % and 97.7 % in every case (measured on 1000 records per case).
+const CLAIMED: (f64, f64) = (0.957, 0.977);
+
+/// ln P(X = i) for X ~ Binomial(n, p), 0 < p < 1.
+fn ln_pmf(n: u64, p: f64, i: u64) -> f64 {
+    // ln C(n, i) as a sum of logs (exact enough for n ≤ 10⁵).
+    let ln_choose: f64 = (1..=i).map(|j| ((n - i + j) as f64).ln() - (j as f64).ln()).sum();
+    ln_choose + i as f64 * p.ln() + (n - i) as f64 * (1.0 - p).ln()
+}
+
+/// P(X ≤ k) for X ~ Binomial(n, p).
+fn cdf(n: u64, p: f64, k: i64) -> f64 {
+    (0..=k.min(n as i64)).map(|i| ln_pmf(n, p, i as u64).exp()).sum()
+}
+
+/// The band `lo..=hi` of hit counts out of `n` records that a true coverage inside `claimed`
+/// produces except with probability `alpha` per side: `lo` is the largest count with
+/// `P(X ≤ lo − 1 | p₀) ≤ alpha` at p₀ = claimed.0 (for any larger coverage that tail is
+/// smaller still: the binomial CDF falls as p grows), `hi` the smallest with
+/// `P(X ≥ hi + 1 | p₁) ≤ alpha` at p₁ = claimed.1. Exact binomial tails, no normal
+/// approximation (n is small in the cheap test).
+fn band(n: u64, claimed: (f64, f64), alpha: f64) -> (u64, u64) {
+    let lo = (0..=n)
+        .take_while(|&k| cdf(n, claimed.0, k as i64 - 1) <= alpha)
+        .last()
+        .unwrap_or(0);
+    let hi = (0..=n)
+        .find(|&k| 1.0 - cdf(n, claimed.1, k as i64) <= alpha)
+        .unwrap_or(n);
+    (lo, hi)
+}
+
+/// Assert the reported intervals' hits (the first three of `coverage`) of every case inside
+/// the binomial band of the claim. Nine counts (3 cases × A, B, C) at `alpha` each: the
+/// chance that a claim that holds fails this test anywhere is at most 9·2·alpha.
+fn assert_claim(records: u64, first_seed: u64, alpha: f64) {
+    let (lo, hi) = band(records, CLAIMED, alpha);
     for &(a, b, c) in &CASES {
-        let h = coverage(a, b, c, 1000, 20);
-        assert!(h[..6].iter().all(|&x| x >= 14), "({a}, {b}, {c}): {h:?}");
+        let h = coverage(a, b, c, first_seed, records);
+        println!(
+            "A={a} B={b} C={c}: reported A {} B {} C {} | profile A {} B {} C {} | wald A {} B {} C {} (of {records}; band {lo}–{hi})",
+            h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]
+        );
+        for (k, name) in ["A", "B", "C"].into_iter().enumerate() {
+            assert!(
+                (lo..=hi).contains(&u64::from(h[k])),
+                "({a}, {b}, {c}): the reported interval of {name} covered {} of {records}, outside the band {lo}–{hi} of a coverage in {CLAIMED:?}",
+                h[k]
+            );
+        }
     }
+}
+
+#[test]
+fn binomial_band_matches_hand_values() {
+    // n = 1, p = 0.5: P(X ≤ 0) = 0.5. n = 3, p = 0.9: P(X ≤ 1) = 0.001 + 0.027 = 0.028.
+    assert!((cdf(1, 0.5, 0) - 0.5).abs() < 1e-15);
+    assert!((cdf(3, 0.9, 1) - 0.028).abs() < 1e-12);
+    assert!((cdf(1000, 0.957, 1000) - 1.0).abs() < 1e-9);
+    // n = 20 at p₀ = 0.957: P(X ≤ 14) = 1.45e-4 ≤ 1e-3 < P(X ≤ 15) = 1.32e-3, so lo = 15
+    // (Σ C(20, i)·0.957^i·0.043^(20−i), summed independently in Python's exact `comb`).
+    assert_eq!(band(20, CLAIMED, 1e-3), (15, 20));
+    // 1000 records (same independent sums): 936–990, about −3.3σ / +2.8σ around the claim.
+    assert_eq!(band(1000, CLAIMED, 1e-3), (936, 990));
+}
+
+/// The cheap check that runs everywhere: 20 records per case (seeds 1000–1019), each
+/// reported interval must cover at least the lower end of the exact binomial band of the
+/// claim at alpha = 1e-3 (15 of 20; 20 records cannot refute over-coverage, the upper end
+/// is 20). A true coverage of 95.7 % or more fails it with probability ≤ 9·1.5e-4 = 1.3e-3
+/// over the nine counts; the seeds are fixed, so the outcome itself is reproducible.
+#[test]
+fn reported_intervals_cover_as_claimed_in_a_small_sample() {
+    assert_claim(20, 1000, 1e-3);
 }
 
 /// The calibration experiment: 1000 records per case (seeds 1–1000; set
@@ -63,6 +129,11 @@ fn profile_intervals_cover_the_true_constants_in_a_small_sample() {
 /// physical limit A ≤ 1 for B > 2, where the usual asymptotics do not strictly hold) is low;
 /// the Jacobian intervals over-cover B and C and under-cover A when A and B trade off
 /// strongly. The reported interval, their hull, covers at least nominally in every case.
+///
+/// Asserted: every reported count inside the exact binomial band of the claimed
+/// 95.7–97.7 % at alpha = 1e-3 per side and count (936–990 of 1000; the binomial standard
+/// deviations are √(1000·0.957·0.043) = 6.4 below and √(1000·0.977·0.023) = 4.7 above); a
+/// claim that holds fails it with probability ≤ 9·2·1e-3 = 1.8 % over the nine counts.
 #[test]
 #[ignore = "calibration experiment, ~45 s in release"]
 fn coverage_experiment() {
@@ -70,11 +141,5 @@ fn coverage_experiment() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1000);
-    for &(a, b, c) in &CASES {
-        let h = coverage(a, b, c, 1, n);
-        println!(
-            "A={a} B={b} C={c}: reported A {} B {} C {} | profile A {} B {} C {} | wald A {} B {} C {} (of {n})",
-            h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]
-        );
-    }
+    assert_claim(n, 1, 1e-3);
 }
