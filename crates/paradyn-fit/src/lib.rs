@@ -127,7 +127,8 @@ pub struct FitResult {
     /// range)"` or `"wald (profile failed)"`.
     pub confidence_95_method: [&'static str; 3],
     /// The physical set of A over B's reported interval (the A for which some B in it gives
-    /// a curve that never shrinks or turns negative); A's intervals are clipped to it.
+    /// a curve that never shrinks or turns negative; widened to A's profile interval, whose
+    /// ends are physical at their own B); A's intervals are clipped to it.
     pub confidence_95_a_physical: [f64; 2],
     /// Whether the lower / upper end of A's reported interval was cut at that physical
     /// bound (the verdict says so too).
@@ -409,7 +410,12 @@ pub fn fit_with_progress(
     // A's interval stays inside the physical set: the A for which some B of B's interval
     // gives a curve that never shrinks or turns negative (B > 2: A ≤ 1). The Jacobian
     // interval is symmetric and can reach past it; the profile never does.
-    let a_physical = physical_a_range(ci_b, &grid, opts.a_limit);
+    // The profile's own endpoints are physical (re-optimised over B, possibly just outside
+    // B's interval), so they are never cut.
+    let mut a_physical = physical_a_range(ci_b, &grid, opts.a_limit);
+    if let Some(p) = profiles[0] {
+        a_physical = [a_physical[0].min(p[0]), a_physical[1].max(p[1])];
+    }
     let a_at_bound = [ci_a[0] < a_physical[0], ci_a[1] > a_physical[1]];
     let ci_a = [ci_a[0].max(a_physical[0]), ci_a[1].min(a_physical[1])];
     let mut wald = wald;

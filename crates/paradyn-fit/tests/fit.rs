@@ -278,3 +278,30 @@ fn never_panics_on_odd_but_valid_records() {
         assert!(r.is_ok(), "{r:?}");
     }
 }
+
+#[test]
+fn a_thousand_runs_fit_in_time_linear_in_the_runs() {
+    // 1000 runs × 20 samples, every (CdS)₀ fitted: 1003 parameters. The first version formed
+    // the dense 1003 × 1003 JᵀJ and sandwich (about N·p² = 2·10¹⁰ operations, minutes); the
+    // block computation is linear in the runs. The budget turns a slow fit into an error.
+    let rec = synth::record(&synth::many_runs(1000, 20), 1.0, 3.0, 2.0, 5, false);
+    let opts = SearchOptions {
+        time_limit: std::time::Duration::from_secs(120),
+        ..SearchOptions::default()
+    };
+    let r = fit(&rec, &opts).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.parameters, 1003);
+    assert_eq!(r.runs.len(), 1000);
+    assert!(
+        inside(r.confidence_95.b, 3.0) && inside(r.confidence_95.c, 2.0),
+        "{:?}",
+        r.confidence_95
+    );
+    for run in &r.runs {
+        let ci = run.full_drag_area_confidence_95.unwrap();
+        assert!(
+            ci[0] < ci[1] && (run.full_drag_area - 30.375).abs() < 1.5,
+            "{run:?}"
+        );
+    }
+}
