@@ -37,7 +37,7 @@ pub fn check(record: &Record) -> Result<(), FitError> {
                 .filter(|((&t, _), _)| t > 0.0)
         };
         let first_line = after().next().map_or(0, |(_, &l)| l);
-        let last_line = after().last().map_or(0, |(_, &l)| l);
+        let last_line = after().next_back().map_or(0, |(_, &l)| l);
         if after().all(|((_, &y), _)| y <= 0.0) {
             return Err(FitError::Degenerate {
                 line: first_line,
