@@ -7,8 +7,12 @@
 //! `(JᵀJ)⁻¹ Jᵀdiag(r²)J (JᵀJ)⁻¹·N/(N−p)`, inflated by `(1+ρ)/(1−ρ)` when the residuals of
 //! consecutive samples are positively correlated (lag-one correlation ρ, an AR(1) model of
 //! tunnel noise that is not white). Intervals are `±t₀.₉₇₅(N−p)·σ`. Directions the data do not
-//! determine (tiny eigenvalues of the scaled JᵀJ) get an enormous variance, which the caller
-//! clips to the search box and reports as not determined.
+//! determine (tiny eigenvalues of the scaled JᵀJ, floored at 1e-14 of the largest) get an
+//! enormous variance, which the caller clips to the search box and reports as not determined.
+//!
+//! Only the diagonal of the covariance and the 3×3 block of A, B, C are needed, and JᵀJ has
+//! the arrow structure of [`covariance`]: both come from a 3×3 Schur complement in
+//! `O(N + runs)` (the dense p×p formulas of the first version cost `O(N·runs²)`).
 use nalgebra::{Matrix3, Vector3};
 use paradyn_sim::filling::{s_star, s_star_rate};
 

@@ -1,6 +1,8 @@
 //! End-to-end fits of synthetic records with known constants, and an independent brute-force
 //! check that the fit reaches the least-squares optimum among physical curves.
-use paradyn_fit::{fit, parse_csv, rss, synth, FitResult, Record, SearchOptions};
+use paradyn_fit::{
+    fit, fit_with_progress, parse_csv, rss, synth, FitError, FitResult, Record, SearchOptions, PROGRESS_STEPS,
+};
 use paradyn_sim::filling::{s_star, s_star_rate};
 
 fn inside(ci: [f64; 2], v: f64) -> bool {
@@ -304,4 +306,28 @@ fn a_thousand_runs_fit_in_time_linear_in_the_runs() {
             "{run:?}"
         );
     }
+}
+
+#[test]
+fn progress_is_reported_step_by_step_and_the_time_limit_ends_the_fit() {
+    let specs = synth::drag_chute_runs(&[20.0, 40.0, 60.0], 60, 1.5, 0.3);
+    let rec = synth::record(&specs, 1.0, 3.0, 2.0, 9, false);
+    let steps = std::cell::RefCell::new(Vec::new());
+    fit_with_progress(&rec, &SearchOptions::default(), &|s| {
+        steps.borrow_mut().push(s.to_string())
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let steps = steps.into_inner();
+    assert_eq!(steps.len() as u64, PROGRESS_STEPS, "{steps:?}");
+    assert!(
+        steps[0].contains("grid") && steps[6].contains("profile"),
+        "{steps:?}"
+    );
+    let opts = SearchOptions {
+        time_limit: std::time::Duration::ZERO,
+        ..SearchOptions::default()
+    };
+    std::thread::sleep(std::time::Duration::from_millis(1));
+    let r = fit(&rec, &opts);
+    assert!(matches!(r, Err(FitError::TimeLimit { .. })), "{r:?}");
 }
