@@ -1,6 +1,8 @@
 //! End-to-end fits of synthetic records with known constants, and an independent brute-force
 //! check that the fit reaches the least-squares optimum among physical curves.
-use paradyn_fit::{fit, parse_csv, rss, synth, FitResult, Record, SearchOptions};
+use paradyn_fit::{
+    fit, fit_with_progress, parse_csv, rss, synth, FitError, FitResult, Record, SearchOptions, PROGRESS_STEPS,
+};
 use paradyn_sim::filling::{s_star, s_star_rate};
 
 fn inside(ci: [f64; 2], v: f64) -> bool {
@@ -277,4 +279,55 @@ fn never_panics_on_odd_but_valid_records() {
         let r = fit(&rec, &SearchOptions::default());
         assert!(r.is_ok(), "{r:?}");
     }
+}
+
+#[test]
+fn a_thousand_runs_fit_in_time_linear_in_the_runs() {
+    // 1000 runs × 20 samples, every (CdS)₀ fitted: 1003 parameters. The first version formed
+    // the dense 1003 × 1003 JᵀJ and sandwich (about N·p² = 2·10¹⁰ operations, minutes); the
+    // block computation is linear in the runs. The budget turns a slow fit into an error.
+    let rec = synth::record(&synth::many_runs(1000, 20), 1.0, 3.0, 2.0, 5, false);
+    let opts = SearchOptions {
+        time_limit: std::time::Duration::from_secs(120),
+        ..SearchOptions::default()
+    };
+    let r = fit(&rec, &opts).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.parameters, 1003);
+    assert_eq!(r.runs.len(), 1000);
+    assert!(
+        inside(r.confidence_95.b, 3.0) && inside(r.confidence_95.c, 2.0),
+        "{:?}",
+        r.confidence_95
+    );
+    for run in &r.runs {
+        let ci = run.full_drag_area_confidence_95.unwrap();
+        assert!(
+            ci[0] < ci[1] && (run.full_drag_area - 30.375).abs() < 1.5,
+            "{run:?}"
+        );
+    }
+}
+
+#[test]
+fn progress_is_reported_step_by_step_and_the_time_limit_ends_the_fit() {
+    let specs = synth::drag_chute_runs(&[20.0, 40.0, 60.0], 60, 1.5, 0.3);
+    let rec = synth::record(&specs, 1.0, 3.0, 2.0, 9, false);
+    let steps = std::cell::RefCell::new(Vec::new());
+    fit_with_progress(&rec, &SearchOptions::default(), &|s| {
+        steps.borrow_mut().push(s.to_string())
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let steps = steps.into_inner();
+    assert_eq!(steps.len() as u64, PROGRESS_STEPS, "{steps:?}");
+    assert!(
+        steps[0].contains("grid") && steps[6].contains("profile"),
+        "{steps:?}"
+    );
+    let opts = SearchOptions {
+        time_limit: std::time::Duration::ZERO,
+        ..SearchOptions::default()
+    };
+    std::thread::sleep(std::time::Duration::from_millis(1));
+    let r = fit(&rec, &opts);
+    assert!(matches!(r, Err(FitError::TimeLimit { .. })), "{r:?}");
 }
