@@ -77,6 +77,15 @@ impl Atmosphere {
         }
     }
 
+    /// The highest release height above ground the model accepts (m): the ISA's top (20 km
+    /// above sea level) minus the ground elevation; for a constant density the input limit.
+    pub fn max_release_height(&self) -> f64 {
+        match *self {
+            Self::Isa { ground_elevation, .. } => Z_TOP - ground_elevation,
+            Self::Constant { .. } => crate::model::limits::HEIGHT,
+        }
+    }
+
     /// Elevation of the ground above sea level (m).
     pub fn ground_elevation(&self) -> f64 {
         match *self {
@@ -88,8 +97,25 @@ impl Atmosphere {
     pub(crate) fn check(&self, release_height: f64) -> Result<()> {
         match *self {
             Self::Constant { density } => {
-                if density > 0.0 {
+                if release_height > crate::model::limits::HEIGHT {
+                    return Err(Error::invalid(
+                        "release.altitude",
+                        format!(
+                            "must lie within {} m, found {release_height} m",
+                            crate::model::limits::HEIGHT
+                        ),
+                    ));
+                }
+                if density > 0.0 && density <= crate::model::limits::DENSITY {
                     Ok(())
+                } else if density > 0.0 {
+                    Err(Error::invalid(
+                        "atmosphere.density",
+                        format!(
+                            "the density must be at most {} kg/m3 (the documented input limit), found {density}",
+                            crate::model::limits::DENSITY
+                        ),
+                    ))
                 } else {
                     Err(Error::invalid(
                         "atmosphere.density",

@@ -138,6 +138,50 @@ pub const DEFAULT_RTOL: f64 = 1e-6;
 /// Default absolute tolerance of the integrator (m, m/s).
 pub const DEFAULT_ATOL: f64 = 1e-6;
 
+/// Documented input limits (README, "Refused input and size limits"). Beyond them a scenario
+/// is refused naming the field: no input of a design review needs more, and each keeps the
+/// cost of reading and flying a scenario bounded.
+pub mod limits {
+    /// Rows of the `wind` table.
+    pub const WIND_POINTS: usize = 10_000;
+    /// Events of the `sequence`.
+    pub const EVENTS: usize = 1_000;
+    /// Actions of one event.
+    pub const ACTIONS_PER_EVENT: usize = 100;
+    /// Parachutes.
+    pub const PARACHUTES: usize = 100;
+    /// Characters of a name (scenario, parachute, event).
+    pub const NAME_CHARS: usize = 200;
+    /// Rows of the trajectory output (`solver.output_interval` is refused when the flight
+    /// would write more).
+    pub const TRAJECTORY_ROWS: usize = 1_000_000;
+    /// Largest height (m): release, wind-table heights, trigger heights.
+    pub const HEIGHT: f64 = 100_000.0;
+    /// Largest speed (m/s): release speed, wind speeds.
+    pub const SPEED: f64 = 1_000.0;
+    /// Largest mass (kg): store, parachutes.
+    pub const MASS: f64 = 1e6;
+    /// Largest area (m²): store reference area, canopy areas.
+    pub const AREA: f64 = 1e5;
+    /// Largest dimensionless coefficient: Cd, k, |A|, B, C, |wind.scale|.
+    pub const COEFFICIENT: f64 = 1e4;
+    /// Largest force (N) of an impulse.
+    pub const FORCE: f64 = 1e8;
+    /// Largest time (s): trigger times and delays, line-stretch delays, impulse durations,
+    /// solver.max_step, solver.max_time, solver.output_interval.
+    pub const TIME: f64 = 1e6;
+    /// Largest |angle| (rad) of an impulse: one turn.
+    pub const ANGLE: f64 = std::f64::consts::TAU;
+    /// Largest constant density (kg/m³).
+    pub const DENSITY: f64 = 100.0;
+    /// Largest solver.max_steps.
+    pub const STEPS: usize = 100_000_000;
+    /// Smallest solver.rtol and solver.atol (below it the step control cannot work).
+    pub const TOLERANCE_MIN: f64 = 1e-14;
+    /// Largest solver.atol.
+    pub const ATOL_MAX: f64 = 1e3;
+}
+
 /// The validated scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
@@ -216,6 +260,51 @@ fn opt_q(v: &Option<Value>, dim: Dimension, path: &str, default: f64) -> Result<
     }
 }
 
+/// `|x| ≤ max` (and finite), else an error naming `path` with the limit in `unit`.
+fn at_most(x: f64, max: f64, path: &str, what: &str, unit: &str) -> Result<()> {
+    if x.is_finite() && x.abs() <= max {
+        Ok(())
+    } else {
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        Err(Error::invalid(
+            path,
+            format!("{what} must lie within ±{max:e}{unit} (the documented input limit), found {x:e}{unit}"),
+        ))
+    }
+}
+
+/// A list longer than `max` elements is refused, naming `path`.
+fn list_at_most(n: usize, max: usize, path: &str, what: &str) -> Result<()> {
+    if n <= max {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            path,
+            format!("{n} {what} are too many (at most {max}: the documented input limit)"),
+        ))
+    }
+}
+
+/// A name longer than [`limits::NAME_CHARS`] characters is refused, naming `path`.
+fn name_at_most(name: &str, path: &str) -> Result<()> {
+    let n = name.chars().count();
+    if n <= limits::NAME_CHARS {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            path,
+            format!(
+                "a name of {n} characters is too long (at most {})",
+                limits::NAME_CHARS
+            ),
+        ))
+    }
+}
+
 fn positive(x: f64, path: &str, what: &str) -> Result<()> {
     if x > 0.0 {
         Ok(())
@@ -253,6 +342,26 @@ impl Model {
 
     /// Validate the raw scenario tree.
     pub fn from_scenario(s: &Scenario) -> Result<Self> {
+        if let Some(name) = &s.name {
+            name_at_most(name, "name")?;
+        }
+        if let Some(w) = &s.wind {
+            list_at_most(w.len(), limits::WIND_POINTS, "wind", "wind-table rows")?;
+        }
+        list_at_most(s.parachutes.len(), limits::PARACHUTES, "parachutes", "parachutes")?;
+        list_at_most(s.sequence.len(), limits::EVENTS, "sequence", "events")?;
+        for (i, p) in s.parachutes.iter().enumerate() {
+            name_at_most(&p.name, &format!("parachutes[{i}].name"))?;
+        }
+        for (i, e) in s.sequence.iter().enumerate() {
+            name_at_most(&e.name, &format!("sequence[{i}].name"))?;
+            list_at_most(
+                e.actions.len(),
+                limits::ACTIONS_PER_EVENT,
+                &format!("sequence[{i}].actions"),
+                "actions of one event",
+            )?;
+        }
         let release = Release {
             altitude: q(&s.release.altitude, Dimension::Length, "release.altitude")?,
             speed: q(&s.release.velocity, Dimension::Velocity, "release.velocity")?,
@@ -260,7 +369,7 @@ impl Model {
         };
         let atmosphere = match &s.atmosphere {
             None => Atmosphere::isa(0.0, 0.0),
-            Some(a) => match a.model.as_str() {
+            Some(a) => match a.model.as_deref().unwrap_or("isa") {
                 "isa" => {
                     if a.density.is_some() {
                         return Err(Error::invalid(
@@ -428,7 +537,21 @@ impl Model {
     pub fn check(&self) -> Result<()> {
         let r = &self.release;
         positive(r.altitude, "release.altitude", "the release height above ground")?;
+        at_most(
+            r.altitude,
+            limits::HEIGHT,
+            "release.altitude",
+            "the release height",
+            "m",
+        )?;
         non_negative(r.speed, "release.velocity", "the release speed")?;
+        at_most(
+            r.speed,
+            limits::SPEED,
+            "release.velocity",
+            "the release speed",
+            "m/s",
+        )?;
         if r.angle.abs() > std::f64::consts::FRAC_PI_2 + 1e-12 {
             return Err(Error::invalid(
                 "release.angle",
@@ -438,19 +561,77 @@ impl Model {
         self.atmosphere.check(r.altitude)?;
         self.wind.check()?;
         positive(self.store.mass, "store.mass", "the store mass")?;
+        at_most(
+            self.store.mass,
+            limits::MASS,
+            "store.mass",
+            "the store mass",
+            "kg",
+        )?;
         positive(self.store.area, "store.area", "the store reference area")?;
+        at_most(
+            self.store.area,
+            limits::AREA,
+            "store.area",
+            "the store reference area",
+            "m2",
+        )?;
         positive(self.store.cd, "store.cd", "the store drag coefficient")?;
+        at_most(
+            self.store.cd,
+            limits::COEFFICIENT,
+            "store.cd",
+            "the store drag coefficient",
+            "",
+        )?;
         for (i, p) in self.parachutes.iter().enumerate() {
             let path = format!("parachutes[{i}]");
             positive(p.mass, &format!("{path}.mass"), "the parachute mass")?;
+            at_most(
+                p.mass,
+                limits::MASS,
+                &format!("{path}.mass"),
+                "the parachute mass",
+                "kg",
+            )?;
             positive(p.area, &format!("{path}.area"), "the canopy area")?;
+            at_most(
+                p.area,
+                limits::AREA,
+                &format!("{path}.area"),
+                "the canopy area",
+                "m2",
+            )?;
             positive(p.cd, &format!("{path}.cd"), "the drag coefficient")?;
+            at_most(
+                p.cd,
+                limits::COEFFICIENT,
+                &format!("{path}.cd"),
+                "the drag coefficient",
+                "",
+            )?;
             non_negative(
                 p.k,
                 &format!("{path}.added_mass_coefficient"),
                 "the added-mass coefficient",
             )?;
+            at_most(
+                p.k,
+                limits::COEFFICIENT,
+                &format!("{path}.added_mass_coefficient"),
+                "the added-mass coefficient",
+                "",
+            )?;
             let f = &p.filling;
+            for (x, name) in [(f.a, "a"), (f.b, "b"), (f.c, "c")] {
+                at_most(
+                    x,
+                    limits::COEFFICIENT,
+                    &format!("{path}.filling.{name}"),
+                    "a filling constant",
+                    "",
+                )?;
+            }
             if f.b < 1.0 {
                 return Err(Error::invalid(
                     format!("{path}.filling.b"),
@@ -475,12 +656,20 @@ impl Model {
         for (e, ev) in self.events.iter().enumerate() {
             let path = format!("sequence[{e}]");
             match ev.trigger {
-                Trigger::Time(t) => non_negative(t, &format!("{path}.trigger.time"), "the trigger time")?,
+                Trigger::Time(t) => {
+                    let p = format!("{path}.trigger.time");
+                    non_negative(t, &p, "the trigger time")?;
+                    at_most(t, limits::TIME, &p, "the trigger time", "s")?;
+                }
                 Trigger::After { delay, .. } => {
-                    non_negative(delay, &format!("{path}.trigger.delay"), "the delay")?
+                    let p = format!("{path}.trigger.delay");
+                    non_negative(delay, &p, "the delay")?;
+                    at_most(delay, limits::TIME, &p, "the delay", "s")?;
                 }
                 Trigger::HeightBelow(h) => {
-                    positive(h, &format!("{path}.trigger.height_below"), "the trigger height")?
+                    let p = format!("{path}.trigger.height_below");
+                    positive(h, &p, "the trigger height")?;
+                    at_most(h, limits::HEIGHT, &p, "the trigger height", "m")?;
                 }
             }
             for (a, act) in ev.actions.iter().enumerate() {
@@ -488,50 +677,95 @@ impl Model {
                 match *act {
                     Action::Deploy {
                         line_stretch_delay, ..
-                    } => non_negative(
-                        line_stretch_delay,
-                        &format!("{ap}.line_stretch_delay"),
-                        "the line-stretch delay",
-                    )?,
+                    } => {
+                        let p = format!("{ap}.line_stretch_delay");
+                        non_negative(line_stretch_delay, &p, "the line-stretch delay")?;
+                        at_most(
+                            line_stretch_delay,
+                            limits::TIME,
+                            &p,
+                            "the line-stretch delay",
+                            "s",
+                        )?;
+                    }
                     Action::Release { .. } => {}
                     Action::Impulse {
                         force,
                         duration,
                         angle,
                     } => {
-                        non_negative(force, &format!("{ap}.impulse.force"), "the impulse force")?;
-                        positive(
-                            duration,
-                            &format!("{ap}.impulse.duration"),
-                            "the impulse duration",
+                        let p = format!("{ap}.impulse.force");
+                        non_negative(force, &p, "the impulse force")?;
+                        at_most(force, limits::FORCE, &p, "the impulse force", "N")?;
+                        let p = format!("{ap}.impulse.duration");
+                        positive(duration, &p, "the impulse duration")?;
+                        at_most(duration, limits::TIME, &p, "the impulse duration", "s")?;
+                        at_most(
+                            angle,
+                            limits::ANGLE,
+                            &format!("{ap}.impulse.angle"),
+                            "the impulse angle",
+                            "rad",
                         )?;
-                        if !angle.is_finite() {
-                            return Err(Error::invalid(format!("{ap}.impulse.angle"), "not finite"));
-                        }
                     }
                 }
             }
         }
         let s = &self.solver;
-        if !(s.rtol > 0.0 && s.rtol < 1.0 && s.rtol.is_finite()) {
+        if !(s.rtol >= limits::TOLERANCE_MIN && s.rtol < 1.0) {
             return Err(Error::invalid(
                 "solver.rtol",
-                format!("must lie in (0, 1), found {}", s.rtol),
+                format!("must lie in [{:e}, 1), found {}", limits::TOLERANCE_MIN, s.rtol),
             ));
         }
-        if !(s.atol > 0.0 && s.atol.is_finite()) {
+        if !(s.atol >= limits::TOLERANCE_MIN && s.atol <= limits::ATOL_MAX) {
             return Err(Error::invalid(
                 "solver.atol",
-                format!("must be positive, found {}", s.atol),
+                format!(
+                    "must lie in [{:e}, {:e}], found {}",
+                    limits::TOLERANCE_MIN,
+                    limits::ATOL_MAX,
+                    s.atol
+                ),
             ));
         }
-        positive(s.max_step, "solver.max_step", "the largest step")?;
-        positive(s.max_time, "solver.max_time", "the time limit")?;
-        positive(s.output_interval, "solver.output_interval", "the output interval")?;
-        if s.max_steps == 0 {
-            return Err(Error::invalid("solver.max_steps", "must be positive"));
+        for (x, path, what) in [
+            (s.max_step, "solver.max_step", "the largest step"),
+            (s.max_time, "solver.max_time", "the time limit"),
+            (s.output_interval, "solver.output_interval", "the output interval"),
+        ] {
+            positive(x, path, what)?;
+            at_most(x, limits::TIME, path, what, "s")?;
+        }
+        if s.max_steps == 0 || s.max_steps > limits::STEPS {
+            return Err(Error::invalid(
+                "solver.max_steps",
+                format!("must lie in 1..={}, found {}", limits::STEPS, s.max_steps),
+            ));
         }
         Ok(())
+    }
+
+    /// Refuse a trajectory output of more than [`limits::TRAJECTORY_ROWS`] rows for a flight
+    /// of `duration` s (one row every `solver.output_interval`, plus one per event, per fill
+    /// start and end and at impact), naming `solver.output_interval` and the interval needed.
+    pub fn check_trajectory_rows(&self, duration: f64) -> Result<()> {
+        let interval = self.solver.output_interval;
+        let extra = self.events.len() + 2 * self.parachutes.len() + 2;
+        let budget = (limits::TRAJECTORY_ROWS - extra) as f64;
+        let rows = (duration / interval).floor() + 1.0;
+        if duration.is_finite() && rows <= budget {
+            return Ok(());
+        }
+        let needed = duration / (budget - 1.0);
+        Err(Error::invalid(
+            "solver.output_interval",
+            format!(
+                "an output interval of {interval:e} s over this {duration:.3} s flight would write \
+                 about {rows:.3e} trajectory rows (at most {}): use an interval of at least {needed:.3e} s",
+                limits::TRAJECTORY_ROWS
+            ),
+        ))
     }
 
     /// The parameter a dotted path names (`parachutes.drag.area`, `sequence.rocket.trigger.delay`).

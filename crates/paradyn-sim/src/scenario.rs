@@ -52,8 +52,9 @@ pub struct Release {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Atmosphere {
-    /// `"isa"` or `"constant"`.
-    pub model: String,
+    /// `"isa"` (the default) or `"constant"`.
+    #[serde(default)]
+    pub model: Option<String>,
     #[serde(default)]
     pub ground_elevation: Option<Quantity>,
     #[serde(default)]
@@ -172,12 +173,130 @@ pub struct Solver {
 }
 
 /// Parse scenario text into a JSON value (syntax errors carry line and column).
+///
+/// Stricter than `serde_json` alone, for every JSON file paradyn reads (scenarios, batch
+/// files with their dispersions): a UTF-8 byte-order mark at the start is skipped; a key
+/// given twice in one object is refused naming the key and its path (serde_json would keep
+/// the last silently); a number written with more than [`crate::units::MAX_NUMBER_CHARS`]
+/// characters is refused naming its path; nesting deeper than 128 levels is a syntax error.
 pub fn parse_json(text: &str) -> Result<Value> {
-    serde_json::from_str(text).map_err(|e| Error::Syntax {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let v: Value = serde_json::from_str(text).map_err(|e| Error::Syntax {
         line: e.line(),
         column: e.column(),
         message: strip_position(&e.to_string()),
-    })
+    })?;
+    check_tokens(text)?;
+    Ok(v)
+}
+
+/// One open container of [`check_tokens`]'s walk.
+enum Frame {
+    /// An object: the keys seen so far, the current key, and whether a key comes next.
+    Object {
+        keys: std::collections::HashSet<String>,
+        key: Option<String>,
+        expect_key: bool,
+    },
+    /// An array and the index of its current element.
+    Array { index: usize },
+}
+
+fn frame_path(stack: &[Frame]) -> String {
+    let mut s = String::new();
+    for f in stack {
+        match f {
+            Frame::Object { key: Some(k), .. } => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(k);
+            }
+            Frame::Object { key: None, .. } => {}
+            Frame::Array { index } => s.push_str(&format!("[{index}]")),
+        }
+    }
+    if s.is_empty() {
+        "(top level)".into()
+    } else {
+        s
+    }
+}
+
+/// Walk the tokens of text that is already known to be valid JSON (one linear pass): refuse
+/// duplicate keys and overlong numbers, naming the field path.
+fn check_tokens(text: &str) -> Result<()> {
+    let b = text.as_bytes();
+    let mut stack: Vec<Frame> = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'"' => {
+                let start = i;
+                i += 1;
+                while i < b.len() && b[i] != b'"' {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+                let raw = &text[start..(i + 1).min(text.len())];
+                i += 1;
+                if let Some(Frame::Object {
+                    keys,
+                    key,
+                    expect_key: expect @ true,
+                }) = stack.last_mut()
+                {
+                    // The key as the program sees it (escapes resolved).
+                    let k: String = serde_json::from_str(raw).unwrap_or_else(|_| raw.to_string());
+                    *expect = false;
+                    let dup = !keys.insert(k.clone());
+                    *key = Some(k.clone());
+                    if dup {
+                        return Err(Error::invalid(
+                            frame_path(&stack),
+                            format!("duplicate key {k:?}: each key may appear only once in an object"),
+                        ));
+                    }
+                }
+                continue;
+            }
+            b'{' => stack.push(Frame::Object {
+                keys: Default::default(),
+                key: None,
+                expect_key: true,
+            }),
+            b'[' => stack.push(Frame::Array { index: 0 }),
+            b'}' | b']' => {
+                stack.pop();
+            }
+            b',' => match stack.last_mut() {
+                Some(Frame::Object { expect_key, .. }) => *expect_key = true,
+                Some(Frame::Array { index }) => *index += 1,
+                None => {}
+            },
+            c if c == b'-' || c.is_ascii_digit() => {
+                let start = i;
+                while i < b.len()
+                    && (b[i].is_ascii_digit() || matches!(b[i], b'+' | b'-' | b'.' | b'e' | b'E'))
+                {
+                    i += 1;
+                }
+                if i - start > crate::units::MAX_NUMBER_CHARS {
+                    return Err(Error::invalid(
+                        frame_path(&stack),
+                        format!(
+                            "a number of {} characters is too long (at most {})",
+                            i - start,
+                            crate::units::MAX_NUMBER_CHARS
+                        ),
+                    ));
+                }
+                continue;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    Ok(())
 }
 
 /// Deserialize a JSON value into the raw scenario tree; errors name the field path.
@@ -220,6 +339,51 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn byte_order_mark_is_accepted() {
+        let v = parse_json("\u{feff}{\"a\": 1}").unwrap();
+        assert_eq!(v["a"], 1);
+    }
+
+    fn invalid(text: &str) -> (String, String) {
+        match parse_json(text).unwrap_err() {
+            Error::Invalid { path, message } => (path, message),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn duplicate_keys_are_refused_with_their_path() {
+        let (path, msg) = invalid(r#"{"store": {"mass": 1, "area": 2, "mass": 3}}"#);
+        assert_eq!(path, "store.mass");
+        assert!(msg.contains("duplicate key \"mass\""), "{msg}");
+        let (path, _) = invalid(r#"{"parachutes": [{"name": "a"}, {"name": "b", "cd": 1, "name": "c"}]}"#);
+        assert_eq!(path, "parachutes[1].name");
+        let (path, _) = invalid(r#"{"a": 1, "a": 2}"#);
+        assert_eq!(path, "a");
+        // An escaped spelling of the same key is the same key.
+        let (path, _) = invalid(r#"{"ab": 1, "\u0061b": 2}"#);
+        assert_eq!(path, "ab");
+        // Equal keys in different objects, and keys equal to string values, are fine.
+        parse_json(r#"{"a": {"x": "a"}, "b": {"x": 1}, "c": ["x", "x"], "d": "a,\"x\":"}"#).unwrap();
+    }
+
+    #[test]
+    fn overlong_numbers_are_refused_with_their_path() {
+        let long = "1".repeat(101);
+        let (path, msg) = invalid(&format!(r#"{{"wind": [{{"height": 0}}, {{"height": {long}}}]}}"#));
+        assert_eq!(path, "wind[1].height");
+        assert!(msg.contains("101 characters"), "{msg}");
+        let ok = "1".repeat(100);
+        parse_json(&format!(r#"{{"a": {ok}}}"#)).unwrap();
+    }
+
+    #[test]
+    fn deep_nesting_is_a_syntax_error() {
+        let deep = format!("{}{}", "[".repeat(10_000), "]".repeat(10_000));
+        assert!(matches!(parse_json(&deep), Err(Error::Syntax { .. })));
     }
 
     #[test]

@@ -136,6 +136,14 @@ pub enum UnitError {
     NotFinite { text: String },
     #[error("{text:?}: {reason}")]
     BadRange { text: String, reason: String },
+    #[error("{text:?} is not a finite number in {si} (it overflows when converted to SI)")]
+    Overflow { text: String, si: &'static str },
+    #[error("a {what} of {chars} characters is too long (at most {limit})")]
+    TooLong {
+        what: &'static str,
+        chars: usize,
+        limit: usize,
+    },
 }
 
 fn example(dim: Dimension) -> String {
@@ -153,31 +161,42 @@ fn example(dim: Dimension) -> String {
     }
 }
 
+/// Longest text of a number accepted (characters, sign and exponent included): a longer one
+/// is refused rather than parsed (a 10⁵-digit number is no one's measurement).
+pub const MAX_NUMBER_CHARS: usize = 100;
+
+/// Longest text of a quantity accepted (number, spaces and unit).
+pub const MAX_QUANTITY_CHARS: usize = 200;
+
 /// Parse the text of a quantity (`"1500 ft"`, `"80ms"`, `"-3 deg"`, `"12"`) into SI.
+///
+/// The value must be finite after the conversion to SI (`"1e308 kN"` overflows and is refused).
 pub fn parse_str(text: &str, dim: Dimension) -> Result<f64, UnitError> {
     let t = text.trim();
-    // Longest prefix that parses as a float: digits, sign, point, exponent.
-    let bytes = t.as_bytes();
-    let mut end = 0;
-    let mut best = None;
-    while end < bytes.len() {
-        end += 1;
-        if !t.is_char_boundary(end) {
-            continue;
-        }
-        let head = &t[..end];
-        // Reject Rust's "inf"/"nan" spellings as numbers: only plain decimal forms count.
-        if head
-            .chars()
-            .all(|c| c.is_ascii_digit() || matches!(c, '+' | '-' | '.' | 'e' | 'E'))
-        {
-            if let Ok(v) = head.parse::<f64>() {
-                best = Some((v, end));
-            }
-        } else {
-            break;
-        }
+    if t.chars().count() > MAX_QUANTITY_CHARS {
+        return Err(UnitError::TooLong {
+            what: "quantity",
+            chars: t.chars().count(),
+            limit: MAX_QUANTITY_CHARS,
+        });
     }
+    // The number is the longest prefix made of digits, sign, point and exponent that parses
+    // as a float (backing off from the end of that run: "3e" in "3em" is 3 then "em").
+    // Rust's "inf"/"nan" spellings are not numbers here: only plain decimal forms count.
+    let run = t
+        .bytes()
+        .take_while(|c| c.is_ascii_digit() || matches!(c, b'+' | b'-' | b'.' | b'e' | b'E'))
+        .count();
+    if run > MAX_NUMBER_CHARS {
+        return Err(UnitError::TooLong {
+            what: "number",
+            chars: run,
+            limit: MAX_NUMBER_CHARS,
+        });
+    }
+    let best = (1..=run)
+        .rev()
+        .find_map(|end| t[..end].parse::<f64>().ok().map(|v| (v, end)));
     let Some((value, used)) = best else {
         let lower = t.to_ascii_lowercase();
         if lower.starts_with("nan") || lower.starts_with("inf") || lower.starts_with("-inf") {
@@ -197,7 +216,17 @@ pub fn parse_str(text: &str, dim: Dimension) -> Result<f64, UnitError> {
         return from_number(value, dim);
     }
     match UNITS.iter().find(|u| u.0 == unit) {
-        Some(&(_, d, factor)) if d == dim => Ok(value * factor),
+        Some(&(_, d, factor)) if d == dim => {
+            let si = value * factor;
+            if si.is_finite() {
+                Ok(si)
+            } else {
+                Err(UnitError::Overflow {
+                    text: text.into(),
+                    si: dim.si_unit(),
+                })
+            }
+        }
         Some(&(_, d, _)) => Err(UnitError::WrongDimension {
             text: text.into(),
             unit: unit.into(),
@@ -397,6 +426,48 @@ mod tests {
             parse_str("2 zz", Dimensionless),
             Err(UnitError::UnknownUnit { .. })
         ));
+        // Finite as written, infinite in SI: refused (issue 8, item 10).
+        assert!(matches!(
+            parse_str("1e308 kN", Force),
+            Err(UnitError::Overflow { .. })
+        ));
+        assert!(matches!(
+            parse_str("1e308 min", Time),
+            Err(UnitError::Overflow { .. })
+        ));
+        assert!(matches!(
+            parse_str("-1e308 km", Length),
+            Err(UnitError::Overflow { .. })
+        ));
+        // Exactly at the largest finite value in SI: accepted (1.7e308 s · 1 = 1.7e308 s).
+        assert_eq!(parse_str("1.7e308 s", Time).unwrap(), 1.7e308);
+        // Number length: 100 characters are read, 101 refused (in linear time).
+        let hundred = format!("1.{}", "0".repeat(98));
+        assert_eq!(hundred.len(), 100);
+        assert_eq!(parse_str(&format!("{hundred} m"), Length).unwrap(), 1.0);
+        assert!(matches!(
+            parse_str(&format!("{hundred}0 m"), Length),
+            Err(UnitError::TooLong { chars: 101, .. })
+        ));
+        let t0 = std::time::Instant::now();
+        assert!(matches!(
+            parse_str(&"9".repeat(100_000), Length),
+            Err(UnitError::TooLong { .. })
+        ));
+        assert!(
+            t0.elapsed().as_secs() < 5,
+            "a 1e5-digit number is refused at once"
+        );
+        assert!(matches!(
+            parse_str(&format!("1 {}", "m".repeat(300)), Length),
+            Err(UnitError::TooLong { .. })
+        ));
+        // Backing off inside the number-like run: "3e" is not a number, "3" then "em" is a unit.
+        assert!(matches!(
+            parse_str("3em", Length),
+            Err(UnitError::UnknownUnit { .. })
+        ));
+        assert_eq!(parse_str("2e3 m", Length).unwrap(), 2000.0);
         let msg = parse_str("3 kg", Length).unwrap_err().to_string();
         assert!(msg.contains("mass") && msg.contains("length"), "{msg}");
     }

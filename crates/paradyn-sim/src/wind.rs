@@ -1,6 +1,7 @@
 //! Horizontal wind profile `w(h)`: a table of (height, speed), linear between points,
 //! constant beyond its ends, positive downrange (+x).
 use crate::error::{Error, Result};
+use crate::model::limits;
 
 /// The wind profile with a scale factor (1 as written; Monte Carlo studies scale it).
 #[derive(Debug, Clone, PartialEq)]
@@ -44,11 +45,9 @@ impl Wind {
                 if h >= p[n - 1].0 {
                     return (self.scale * p[n - 1].1, 0.0);
                 }
-                // Few points: a linear scan beats a binary search.
-                let mut i = 0;
-                while i + 2 < n && h >= p[i + 1].0 {
-                    i += 1;
-                }
+                // The segment [p[i], p[i+1]] holding h: binary search, O(log n) (the table
+                // may have up to 10 000 rows). p[0].0 <= h < p[n-1].0 here, so 0 <= i <= n-2.
+                let i = p.partition_point(|q| q.0 <= h).saturating_sub(1).min(n - 2);
                 let (h0, w0) = p[i];
                 let (h1, w1) = p[i + 1];
                 let slope = (w1 - w0) / (h1 - h0);
@@ -77,8 +76,39 @@ impl Wind {
                 ));
             }
         }
-        if !self.scale.is_finite() {
-            return Err(Error::invalid("wind.scale", "not finite"));
+        if !(self.scale.is_finite() && self.scale.abs() <= limits::COEFFICIENT) {
+            return Err(Error::invalid(
+                "wind.scale",
+                format!(
+                    "must be finite and within ±{:e} (the documented input limit), found {}",
+                    limits::COEFFICIENT,
+                    self.scale
+                ),
+            ));
+        }
+        for (i, &(h, w)) in self.points.iter().enumerate() {
+            if !(h.is_finite() && h.abs() <= limits::HEIGHT) {
+                return Err(Error::invalid(
+                    format!("wind[{i}].height"),
+                    format!("must lie within ±{} m, found {h} m", limits::HEIGHT),
+                ));
+            }
+            if !(w.is_finite() && w.abs() <= limits::SPEED) {
+                return Err(Error::invalid(
+                    format!("wind[{i}].speed"),
+                    format!("must lie within ±{} m/s, found {w} m/s", limits::SPEED),
+                ));
+            }
+            if !(w * self.scale).is_finite() || (w * self.scale).abs() > limits::SPEED {
+                return Err(Error::invalid(
+                    "wind.scale",
+                    format!(
+                        "scales wind[{i}].speed to {} m/s, beyond ±{} m/s",
+                        w * self.scale,
+                        limits::SPEED
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -103,5 +133,36 @@ mod tests {
         let w3 = Wind::new(vec![(50.0, 4.0), (300.0, 8.0)], 1.0);
         assert_eq!(w3.at(10.0), (4.0, 0.0));
         assert_eq!(w3.at(-1.0), (4.0, 0.0));
+    }
+
+    #[test]
+    fn binary_search_matches_a_linear_scan_on_a_large_table() {
+        // 10 000 rows (the input limit), uneven spacing; the segment is found by a linear
+        // scan here, written independently of `at`.
+        let pts: Vec<(f64, f64)> = (0..10_000)
+            .map(|i| {
+                let x = f64::from(i);
+                (x * 1.5 + (x * 0.37).sin(), (x * 0.01).cos() * 10.0)
+            })
+            .collect();
+        let w = Wind::new(pts.clone(), 1.0);
+        for k in 0..3000 {
+            let h = f64::from(k) * 5.0 + 0.123;
+            let seg = (0..pts.len() - 1)
+                .find(|&i| pts[i].0 <= h && h < pts[i + 1].0)
+                .unwrap_or(pts.len() - 2);
+            let (h0, w0) = pts[seg];
+            let (h1, w1) = pts[seg + 1];
+            let expect = if h >= pts[pts.len() - 1].0 {
+                (w1, 0.0)
+            } else {
+                let s = (w1 - w0) / (h1 - h0);
+                (w0 + s * (h - h0), s)
+            };
+            assert_eq!(w.at(h), expect, "h = {h}");
+        }
+        // At a table point, the segment above.
+        let (h5, _) = pts[5];
+        assert_eq!(w.at(h5).1, (pts[6].1 - pts[5].1) / (pts[6].0 - pts[5].0));
     }
 }
