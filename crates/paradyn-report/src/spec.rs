@@ -376,11 +376,19 @@ fn param(model: &Model, doc: &Value, path: &str, field: &str) -> Result<Param> {
 impl BatchFile {
     /// Parse the batch file's text.
     pub fn parse(text: &str) -> Result<Self> {
-        let v: Value = serde_json::from_str(text).map_err(|e| {
-            Error::invalid(
-                format!("line {}, column {}", e.line(), e.column()),
-                format!("invalid JSON: {e}"),
-            )
+        // The scenario reader's strict JSON: BOM accepted, duplicate keys and overlong
+        // numbers refused with their path.
+        let v: Value = scenario::parse_json(text).map_err(|e| match e {
+            paradyn_sim::Error::Syntax {
+                line,
+                column,
+                message,
+            } => Error::invalid(
+                format!("line {line}, column {column}"),
+                format!("invalid JSON: {message} at line {line} column {column}"),
+            ),
+            paradyn_sim::Error::Invalid { path, message } => Error::invalid(path, message),
+            other => Error::invalid("(top level)", other.to_string()),
         })?;
         typed(&v, "")
     }

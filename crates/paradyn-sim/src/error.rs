@@ -34,6 +34,10 @@ pub enum Error {
     /// Filling cannot start without airflow (t_f = C√S/V0 is infinite).
     #[error("parachute {parachute:?} starts filling at t = {time} s at zero airspeed: the filling time C·√S/V0 is undefined")]
     ZeroAirspeed { time: f64, parachute: String },
+    /// A result holds a NaN or an infinity (found by [`crate::finite::check`] before it is
+    /// written): a failed computation, never an answer.
+    #[error("the computation produced a non-finite value ({value}) at {path}")]
+    NonFinite { path: String, value: String },
     /// The store left the range of the atmosphere model.
     #[error("at t = {time} s the store is at {altitude:.1} m above sea level, outside the ISA model (up to 20 km)")]
     OutOfAtmosphere { time: f64, altitude: f64 },

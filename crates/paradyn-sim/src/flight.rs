@@ -200,7 +200,6 @@ fn term_values(term: &Term, t: f64, rho: f64, drho: f64, vh: f64) -> (f64, f64, 
 #[derive(Debug, Default)]
 struct Buffers {
     heights: Vec<(usize, f64)>,
-    knot_side: Vec<f64>,
     hist: Vec<[f64; 2]>,
     end_samples: Vec<f64>,
     scratch: Aux,
@@ -286,6 +285,9 @@ impl<'a> Sim<'a> {
         let mut knots = m.wind.knots();
         knots.extend(m.atmosphere.kinks());
         knots.retain(|k| *k > 0.0);
+        // Sorted, so that a step looks only at the knots between its end heights.
+        knots.sort_by(f64::total_cmp);
+        knots.dedup();
         let chutes = vec![
             ChuteState {
                 attached: true,
@@ -809,13 +811,13 @@ impl<'a> Sim<'a> {
                     None
                 }
             }));
-        b.knot_side.clear();
-        b.knot_side.extend(self.knots.iter().map(|k| {
+        let y_start = self.y;
+        let knot_side = move |k: f64| {
             // Within 1 µm of a knot the store is on it (just stopped there): its side is
             // the one it is moving to, so the knot is not found again.
-            let g = self.y[1] - k;
+            let g = y_start[1] - k;
             if g.abs() < 1e-6 {
-                if self.y[3] < 0.0 {
+                if y_start[3] < 0.0 {
                     -1.0
                 } else {
                     1.0
@@ -823,10 +825,9 @@ impl<'a> Sim<'a> {
             } else {
                 g.signum()
             }
-        }));
+        };
         let Buffers {
             heights,
-            knot_side,
             hist,
             end_samples,
             scratch,
@@ -887,9 +888,14 @@ impl<'a> Sim<'a> {
                     Stop::Height(e),
                 );
             }
-            for (k, &hk) in self.knots.iter().enumerate() {
+            // Only a knot between the step's end heights (within 1 µm) can change sign over
+            // it: found by binary search in the sorted knots, O(log n) per step.
+            let (lo_h, hi_h) = (y_old[1].min(y_new[1]) - 1e-6, y_old[1].max(y_new[1]) + 1e-6);
+            let lo = self.knots.partition_point(|&k| k < lo_h);
+            let hi = self.knots.partition_point(|&k| k <= hi_h).max(lo);
+            for &hk in &self.knots[lo..hi] {
                 let g0 = if (y_old[1] - hk).abs() < 1e-6 {
-                    knot_side[k] * 1e-6
+                    knot_side(hk) * 1e-6
                 } else {
                     y_old[1] - hk
                 };

@@ -7,6 +7,7 @@ pub mod atmosphere;
 pub mod dop853;
 pub mod error;
 pub mod filling;
+pub mod finite;
 pub mod flight;
 pub mod model;
 pub mod ode;

@@ -157,8 +157,21 @@ pub fn parse_override(spec: &str) -> Result<(String, Value)> {
         ));
     }
     let text = value.trim();
-    let v = match serde_json::from_str::<Value>(text) {
+    // JSON when it is JSON (read with the same checks as a file: no duplicate keys, numbers
+    // of at most 100 characters), otherwise the text itself (a quantity such as "50 m2",
+    // whose number is limited in the same way when it is read).
+    let v = match crate::scenario::parse_json(text) {
         Ok(v) => v,
+        Err(Error::Invalid { path: at, message }) => {
+            return Err(Error::invalid(
+                format!("--set {path}"),
+                if at == "(top level)" {
+                    message
+                } else {
+                    format!("{at}: {message}")
+                },
+            ))
+        }
         Err(_) => Value::String(text.to_string()),
     };
     Ok((path.to_string(), v))
@@ -212,5 +225,14 @@ mod tests {
         assert_eq!(d["atmosphere"]["ground_elevation"], json!("1200 m"));
         assert!(set(&mut d, "release.altitude.x", json!(1)).is_err());
         assert!(parse_override("no-equals").is_err());
+        // The value is read with the file's checks.
+        let long = format!("release.altitude={}", "1".repeat(101));
+        assert!(parse_override(&long)
+            .unwrap_err()
+            .to_string()
+            .contains("101 characters"));
+        let dup = r#"sequence.timer1.actions.1.impulse={"force": "1 N", "force": "2 N", "duration": "1 s"}"#;
+        let e = parse_override(dup).unwrap_err().to_string();
+        assert!(e.contains("duplicate key \"force\""), "{e}");
     }
 }

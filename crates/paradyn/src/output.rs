@@ -111,3 +111,66 @@ impl Drop for OutDir {
         }
     }
 }
+
+/// Refuse to write a result holding a NaN or an infinity: serde_json would print it as `null`
+/// (indistinguishable from "no value") and a CSV as `NaN`/`inf`. Such a value is a failed
+/// computation, not an answer: exit 1 naming the field (`parachutes[1].peak_load`).
+pub fn check_finite<T: serde::Serialize + ?Sized>(value: &T, what: &str) -> Result<()> {
+    paradyn_sim::finite::check(value)
+        .map_err(|e| CliError::failed(format!("{what}: {e}; nothing was written")))
+}
+
+/// The JSON text of `value` (pretty), after [`check_finite`].
+pub fn finite_json<T: serde::Serialize + ?Sized>(value: &T, what: &str) -> Result<String> {
+    check_finite(value, what)?;
+    serde_json::to_string_pretty(value).map_err(|e| CliError::failed(format!("{what}: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(serde::Serialize)]
+    struct Row {
+        name: &'static str,
+        peak: Option<f64>,
+        values: Vec<f64>,
+    }
+
+    #[test]
+    fn non_finite_values_are_found_with_their_path() {
+        let ok = vec![Row {
+            name: "a",
+            peak: None,
+            values: vec![1.0, 2.0],
+        }];
+        check_finite(&ok, "summary").unwrap();
+        let bad = vec![
+            Row {
+                name: "a",
+                peak: Some(1.0),
+                values: vec![],
+            },
+            Row {
+                name: "b",
+                peak: Some(3.0),
+                values: vec![0.0, f64::NAN],
+            },
+        ];
+        let e = check_finite(&bad, "summary").unwrap_err();
+        assert_eq!(e.exit_code(), 1);
+        assert!(e.to_string().contains("[1].values[1]"), "{e}");
+        let inf = Row {
+            name: "c",
+            peak: Some(f64::INFINITY),
+            values: vec![],
+        };
+        let e = finite_json(&inf, "summary").unwrap_err().to_string();
+        assert!(e.contains("peak") && e.contains("inf"), "{e}");
+        let mut map = std::collections::BTreeMap::new();
+        map.insert("drag", f64::NEG_INFINITY);
+        assert!(check_finite(&map, "x").unwrap_err().to_string().contains("drag"));
+        // serde_json::Value numbers are always finite.
+        check_finite(&serde_json::json!({"a": [1, 2.5, null]}), "x").unwrap();
+    }
+}

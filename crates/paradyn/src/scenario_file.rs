@@ -23,10 +23,48 @@ pub fn in_file(path: &Path, e: paradyn_sim::Error) -> CliError {
     }
 }
 
+/// Largest input file read (bytes): a scenario at every list limit (10 000 wind rows,
+/// 1 000 events, 100 parachutes) is well below it.
+pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
+
+/// Most `--set` overrides on one command line.
+pub const MAX_OVERRIDES: usize = 1_000;
+
+/// Read a UTF-8 text file of at most [`MAX_FILE_BYTES`]; `what` names it in messages.
+pub fn read_text(path: &Path, what: &str) -> Result<String> {
+    let cannot =
+        |e: std::io::Error| CliError::input(format!("{}: cannot read the {what}: {e}", path.display()));
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    let mut bytes = Vec::new();
+    use std::io::Read as _;
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(cannot)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(CliError::input(format!(
+            "{}: the {what} is larger than {} MiB (the documented input limit)",
+            path.display(),
+            MAX_FILE_BYTES / (1024 * 1024)
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        CliError::input(format!(
+            "{}: the {what} is not UTF-8 text (invalid byte at offset {})",
+            path.display(),
+            e.utf8_error().valid_up_to()
+        ))
+    })
+}
+
 /// Read and validate `path`, applying `overrides` (`PATH=VALUE`) first.
 pub fn load(path: &Path, overrides: &[String]) -> Result<LoadedScenario> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::input(format!("{}: cannot read the scenario: {e}", path.display())))?;
+    let text = read_text(path, "scenario")?;
+    if overrides.len() > MAX_OVERRIDES {
+        return Err(CliError::input(format!(
+            "--set: {} overrides are too many (at most {MAX_OVERRIDES})",
+            overrides.len()
+        )));
+    }
     let mut doc = scenario::parse_json(&text).map_err(|e| in_file(path, e))?;
     let mut on_model = Vec::new();
     for spec in overrides {

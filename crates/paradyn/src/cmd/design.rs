@@ -151,8 +151,15 @@ fn lib_err(path: &std::path::Path, e: DesignError) -> CliError {
     }
 }
 
+/// The designer's default release-height range (10 m..5000 m) clipped to the heights the
+/// atmosphere model covers: with high ground the ISA's 20 km top is less than 5 km above it.
+fn default_altitude_range(model: &paradyn_sim::Model, (lo, hi): (f64, f64)) -> (f64, f64) {
+    let hi = hi.min(model.atmosphere.max_release_height());
+    (lo.min(0.5 * hi), hi)
+}
+
 fn json<T: serde::Serialize>(v: &T) -> Result<String> {
-    serde_json::to_string_pretty(v).map_err(|e| CliError::failed(e.to_string()))
+    crate::output::finite_json(v, "design result")
 }
 
 pub fn run(c: &DesignCommand) -> Result<ExitCode> {
@@ -218,6 +225,8 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
             o.range = parse_range(r, Dimension::Length, "--altitude-range").map_err(input)?;
         } else if let Some(r) = section.altitude_range {
             o.range = r;
+        } else {
+            o.range = default_altitude_range(&sc.model, o.range);
         }
         if let Some(t) = length("--tolerance", &c.tolerance)?.or(section.tolerance) {
             o.tolerance = t;
@@ -354,6 +363,9 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
         } else if let Some(r) = section.altitude_range {
             o.inner.range = r;
             o.report.range = r;
+        } else {
+            o.inner.range = default_altitude_range(&sc.model, o.inner.range);
+            o.report.range = default_altitude_range(&sc.model, o.report.range);
         }
         if let Some(t) = length("--tolerance", &c.tolerance)?.or(section.tolerance) {
             o.inner.tolerance = t;
@@ -396,6 +408,8 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
         o.min_altitude.range = parse_range(r, Dimension::Length, "--altitude-range").map_err(input)?;
     } else if let Some(r) = section.altitude_range {
         o.min_altitude.range = r;
+    } else {
+        o.min_altitude.range = default_altitude_range(&sc.model, o.min_altitude.range);
     }
     let r = paradyn_design::sensitivity(&sc.model, &cons, &params, &o).map_err(|e| lib_err(&path, e))?;
     let js = json(&r)?;

@@ -38,6 +38,14 @@ pub fn run(c: &SimulateCommand) -> Result<ExitCode> {
             .set(Param::ReleaseAltitude, h)
             .map_err(|e| CliError::input(format!("--altitude: {e}")))?;
     }
+    if c.out.is_some() {
+        // Bound the trajectory before recording it: a summary-only flight (cheap, bounded by
+        // the step and time limits) gives the duration, hence the number of rows.
+        let probe = paradyn_sim::fly_summary(&sc.model).map_err(|e| in_file(&sc.path, e))?;
+        sc.model
+            .check_trajectory_rows(probe.impact.time)
+            .map_err(|e| in_file(&sc.path, e))?;
+    }
     let out = match &c.out {
         Some(dir) => Some(OutDir::create(dir)?),
         None => None,
@@ -49,7 +57,7 @@ pub fn run(c: &SimulateCommand) -> Result<ExitCode> {
         },
     )
     .map_err(|e| in_file(&sc.path, e))?;
-    let json = serde_json::to_string_pretty(&flight.summary).map_err(|e| CliError::failed(e.to_string()))?;
+    let json = output::finite_json(&flight.summary, "summary")?;
     if let Some(out) = out {
         out.write("summary.json", format!("{json}\n").as_bytes())?;
         out.write("trajectory.csv", trajectory_csv(&flight)?.as_bytes())?;
@@ -68,10 +76,20 @@ pub fn trajectory_csv(flight: &Flight) -> Result<String> {
         return Err(CliError::failed("no trajectory was recorded"));
     };
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(traj.columns())
+    let columns = traj.columns();
+    w.write_record(&columns)
         .map_err(|e| CliError::failed(e.to_string()))?;
     for r in &traj.rows {
-        let mut rec: Vec<String> = r.numbers().iter().map(|v| format!("{v}")).collect();
+        let numbers = r.numbers();
+        if let Some(k) = numbers.iter().position(|v| !v.is_finite()) {
+            return Err(CliError::failed(format!(
+                "trajectory.csv: the computation produced a non-finite value ({}) in column {} at t = {} s; nothing was written",
+                numbers[k],
+                columns.get(k).map_or("?", |c| c.as_str()),
+                numbers.first().copied().unwrap_or(f64::NAN)
+            )));
+        }
+        let mut rec: Vec<String> = numbers.iter().map(|v| format!("{v}")).collect();
         rec.push(r.stage.to_string());
         rec.push(r.event.clone().unwrap_or_default());
         w.write_record(&rec)
