@@ -4,4 +4,5 @@ mod batch;
 mod common;
 mod design;
 mod fit;
+mod hostile;
 mod simulate;
