@@ -46,6 +46,17 @@ pub fn display(keys: &[Key]) -> String {
 /// Resolve a dotted `path` against `root`. Array elements are found by name or index;
 /// object keys need not exist yet (so an optional field can be set).
 pub fn resolve(root: &Value, path: &str) -> Result<Vec<Key>> {
+    resolve_keys(root, path).map_err(|e| match e {
+        // An error at the root (the document itself is not an object) names the top level.
+        Error::Invalid { path, message } if path.is_empty() => Error::Invalid {
+            path: "(top level)".into(),
+            message,
+        },
+        other => other,
+    })
+}
+
+fn resolve_keys(root: &Value, path: &str) -> Result<Vec<Key>> {
     let path = path.trim();
     if path.is_empty() {
         return Err(Error::invalid("(override)", "empty path"));
@@ -224,6 +235,11 @@ mod tests {
         set(&mut d, &p, v).unwrap();
         assert_eq!(d["atmosphere"]["ground_elevation"], json!("1200 m"));
         assert!(set(&mut d, "release.altitude.x", json!(1)).is_err());
+        // A document that is not an object: the error names the top level.
+        match set(&mut json!(3), "release.altitude", json!(1)).unwrap_err() {
+            Error::Invalid { path, .. } => assert_eq!(path, "(top level)"),
+            e => panic!("{e:?}"),
+        }
         assert!(parse_override("no-equals").is_err());
         // The value is read with the file's checks.
         let long = format!("release.altitude={}", "1".repeat(101));
