@@ -169,7 +169,7 @@ pub mod limits {
     pub const FORCE: f64 = 1e8;
     /// Largest time (s): trigger times and delays, line-stretch delays, impulse durations,
     /// solver.max_step, solver.max_time, solver.output_interval.
-    pub const TIME: f64 = 1e6;
+    pub const TIME: f64 = 1e9;
     /// Largest |angle| (rad) of an impulse: one turn.
     pub const ANGLE: f64 = std::f64::consts::TAU;
     /// Largest constant density (kg/m³).
