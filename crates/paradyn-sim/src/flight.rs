@@ -23,7 +23,15 @@ pub struct FlyOptions {
 }
 
 /// Fly `model` from release to ground impact.
+///
+/// With a trajectory, the flight is first flown without one (cheap) and refused when its
+/// trajectory would exceed [`crate::model::limits::TRAJECTORY_ROWS`] rows
+/// ([`Model::check_trajectory_rows`]): the number of rows is bounded before they are recorded.
 pub fn fly(model: &Model, options: FlyOptions) -> Result<Flight> {
+    if options.trajectory {
+        let probe = Sim::new(model, FlyOptions { trajectory: false }).run()?;
+        model.check_trajectory_rows(probe.summary.impact.time)?;
+    }
     Sim::new(model, options).run()
 }
 

@@ -1261,6 +1261,31 @@ mod tests {
     }
 
     #[test]
+    fn trajectory_rows_are_bounded_before_recording() {
+        let mut m = Model::from_value(&standard()).unwrap();
+        m.solver.output_interval = 1e-6;
+        // Summary-only flights do not record rows: unaffected.
+        let t = crate::fly_summary(&m).unwrap().impact.time;
+        let opts = crate::FlyOptions { trajectory: true };
+        let t0 = std::time::Instant::now();
+        match crate::fly(&m, opts).unwrap_err() {
+            Error::Invalid { path, message } => {
+                assert_eq!(path, "solver.output_interval");
+                assert!(message.contains("at least"), "{message}");
+            }
+            e => panic!("{e:?}"),
+        }
+        assert!(t0.elapsed().as_secs() < 30, "refused before recording");
+        // The bound itself: T / interval + 1 rows against 10^6 minus the event and filling rows.
+        let extra = (m.events.len() + 2 * m.parachutes.len() + 2) as f64;
+        let fits = t / (limits::TRAJECTORY_ROWS as f64 - extra - 2.0);
+        m.solver.output_interval = fits;
+        assert!(m.check_trajectory_rows(t).is_ok());
+        m.solver.output_interval = t / (limits::TRAJECTORY_ROWS as f64 - extra + 1.0);
+        assert!(m.check_trajectory_rows(t).is_err());
+    }
+
+    #[test]
     fn param_errors_name_the_path() {
         let doc = standard();
         let m = Model::from_value(&doc).unwrap();
