@@ -921,11 +921,42 @@ impl Model {
         }
     }
 
+    /// The field path of a parameter in the scenario's terms (`parachutes[1].area`).
+    pub fn param_path(&self, p: Param) -> String {
+        use Param::*;
+        match p {
+            ReleaseAltitude => "release.altitude".into(),
+            ReleaseVelocity => "release.velocity".into(),
+            ReleaseAngle => "release.angle".into(),
+            StoreMass => "store.mass".into(),
+            StoreArea => "store.area".into(),
+            StoreCd => "store.cd".into(),
+            ChuteMass(i) => format!("parachutes[{i}].mass"),
+            ChuteArea(i) => format!("parachutes[{i}].area"),
+            ChuteCd(i) => format!("parachutes[{i}].cd"),
+            ChuteK(i) => format!("parachutes[{i}].added_mass_coefficient"),
+            ChuteA(i) => format!("parachutes[{i}].filling.a"),
+            ChuteB(i) => format!("parachutes[{i}].filling.b"),
+            ChuteC(i) => format!("parachutes[{i}].filling.c"),
+            EventTime(e) => format!("sequence[{e}].trigger.time"),
+            EventDelay(e) => format!("sequence[{e}].trigger.delay"),
+            EventHeight(e) => format!("sequence[{e}].trigger.height_below"),
+            LineStretchDelay(e, a) => format!("sequence[{e}].actions[{a}].line_stretch_delay"),
+            ImpulseForce(e, a) => format!("sequence[{e}].actions[{a}].impulse.force"),
+            ImpulseDuration(e, a) => format!("sequence[{e}].actions[{a}].impulse.duration"),
+            ImpulseAngle(e, a) => format!("sequence[{e}].actions[{a}].impulse.angle"),
+            GroundElevation => "atmosphere.ground_elevation".into(),
+            TemperatureOffset => "atmosphere.temperature_offset".into(),
+            Density => "atmosphere.density".into(),
+            WindScale => "wind.scale".into(),
+        }
+    }
+
     /// Set a parameter (SI) and re-check the model; on error the model is unchanged.
     pub fn set(&mut self, p: Param, value: f64) -> Result<()> {
         if !value.is_finite() {
             return Err(Error::invalid(
-                format!("{p:?}"),
+                self.param_path(p),
                 format!("value {value} is not finite"),
             ));
         }
@@ -1309,6 +1340,18 @@ mod tests {
         let err = m2.set(p, -1.0).unwrap_err();
         assert!(err.to_string().contains("parachutes[1].area"), "{err}");
         assert_eq!(m2, m, "a rejected set leaves the model unchanged");
+        // A non-finite value names the field, not the enum variant.
+        let err = m2.set(p, f64::INFINITY).unwrap_err().to_string();
+        assert!(err.starts_with("parachutes[1].area: "), "{err}");
+        let p = m
+            .param(&doc, "sequence.timer1.actions.1.impulse.duration")
+            .unwrap();
+        assert_eq!(m.param_path(p), "sequence[1].actions[1].impulse.duration");
+        let err = m2.set(p, f64::NAN).unwrap_err().to_string();
+        assert!(
+            err.starts_with("sequence[1].actions[1].impulse.duration: "),
+            "{err}"
+        );
     }
 
     #[test]
