@@ -38,18 +38,13 @@ pub fn run(c: &SimulateCommand) -> Result<ExitCode> {
             .set(Param::ReleaseAltitude, h)
             .map_err(|e| CliError::input(format!("--altitude: {e}")))?;
     }
-    if c.out.is_some() {
-        // Bound the trajectory before recording it: a summary-only flight (cheap, bounded by
-        // the step and time limits) gives the duration, hence the number of rows.
-        let probe = paradyn_sim::fly_summary(&sc.model).map_err(|e| in_file(&sc.path, e))?;
-        sc.model
-            .check_trajectory_rows(probe.impact.time)
-            .map_err(|e| in_file(&sc.path, e))?;
-    }
     let out = match &c.out {
         Some(dir) => Some(OutDir::create(dir)?),
         None => None,
     };
+    // `fly` with a trajectory bounds its rows before recording (a summary-only probe flight
+    // gives the duration); the output directory was checked first, and its staging directory
+    // is removed if the flight fails.
     let flight = fly(
         &sc.model,
         FlyOptions {
