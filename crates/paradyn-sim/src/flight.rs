@@ -27,6 +27,15 @@ pub fn fly(model: &Model, options: FlyOptions) -> Result<Flight> {
     Sim::new(model, options).run()
 }
 
+/// Fly and also sample the dense output: `per_step + 1` points on every accepted step, its
+/// ends included and evaluated with the piece's own configuration (so the left limit at each
+/// breakpoint is a sample). For checking the reported peaks against a fine sampling.
+pub fn fly_sampled(model: &Model, options: FlyOptions, per_step: usize) -> Result<(Flight, Vec<Sample>)> {
+    let mut sim = Sim::new(model, options);
+    sim.sampling = per_step.max(1);
+    sim.run_inner()
+}
+
 /// Fly and return only the summary (the designer's hot path).
 pub fn fly_summary(model: &Model) -> Result<Summary> {
     Ok(fly(model, FlyOptions::default())?.summary)
@@ -68,8 +77,10 @@ struct Aux {
     air_speed: f64,
     cds: f64,
     added_mass: f64,
-    /// Load of each parachute by model index (0 when not in a term).
+    /// Load of each parachute by model index (0 when not in a term, 0 when slack).
     loads: Vec<f64>,
+    /// The load formula where it is negative (the risers are slack), else 0.
+    slack: Vec<f64>,
     load_factor: f64,
     ax: f64,
     ah: f64,
@@ -164,7 +175,10 @@ fn rhs_impl<const FULL: bool>(
     for term in &cfg.terms {
         let (cdsi, ma_i, mdot_i) = term_values(term, t, rho, drho, vh);
         let rate_i = if cfg.rate_term { mdot_i * va } else { 0.0 };
-        aux.loads[term.chute] = q * cdsi + rate_i + ma_i * (a_par - wdot * ex);
+        // Risers carry tension only: a negative formula value is a slack line, load 0.
+        let f = q * cdsi + rate_i + ma_i * (a_par - wdot * ex);
+        aux.loads[term.chute] = f.max(0.0);
+        aux.slack[term.chute] = f.min(0.0);
     }
     aux.rho = rho;
     aux.air_speed = va;
@@ -221,6 +235,8 @@ struct ChuteState {
     full_open_time: Option<f64>,
     release_time: Option<f64>,
     peak: Option<(f64, f64, f64)>,
+    /// Slack risers seen at a sample: (first time, last time, most negative formula value).
+    slack: Option<(f64, f64, f64)>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -244,6 +260,8 @@ enum Stop {
     Ground,
     Height(usize),
     Knot,
+    /// The air speed fell to the stall threshold under a backward thrust above the weight.
+    Stall,
 }
 
 /// A tracked supremum with its local-maximum detector.
@@ -272,6 +290,11 @@ struct Sim<'a> {
     next_output: f64,
     knots: Vec<f64>,
     buf: Buffers,
+    /// Dense-output samples per step (0: none) and the samples taken.
+    sampling: usize,
+    samples: Vec<Sample>,
+    /// Intervals in which the store moved with the air (a backward thrust held Va = 0).
+    hovers: Vec<(f64, f64)>,
 }
 
 /// Tolerance for "due at this instant" comparisons of breakpoint times.
@@ -298,7 +321,8 @@ impl<'a> Sim<'a> {
             .iter()
             .map(|e| match e.trigger {
                 Trigger::Time(t) => EventState {
-                    scheduled: Some(t),
+                    // `+ 0.0` turns a −0 into +0: the firing order sorts with total_cmp.
+                    scheduled: Some(t + 0.0),
                     ..Default::default()
                 },
                 Trigger::HeightBelow(h) => EventState {
@@ -332,6 +356,9 @@ impl<'a> Sim<'a> {
             next_output: 0.0,
             knots,
             buf: Buffers::default(),
+            sampling: 0,
+            samples: Vec::new(),
+            hovers: Vec::new(),
         }
     }
 
@@ -394,6 +421,7 @@ impl<'a> Sim<'a> {
     fn new_aux(&self) -> Aux {
         Aux {
             loads: vec![0.0; self.m.parachutes.len()],
+            slack: vec![0.0; self.m.parachutes.len()],
             ..Default::default()
         }
     }
@@ -521,7 +549,7 @@ impl<'a> Sim<'a> {
         for (j, e) in self.m.events.iter().enumerate() {
             if let Trigger::After { event, delay } = e.trigger {
                 if event == i && self.events[j].scheduled.is_none() {
-                    self.events[j].scheduled = Some(t + delay);
+                    self.events[j].scheduled = Some(t + delay + 0.0);
                 }
             }
         }
@@ -644,6 +672,13 @@ impl<'a> Sim<'a> {
             if c.peak.is_none_or(|p| f > p.0) {
                 c.peak = Some((f, t, mass_now));
             }
+            let s = aux.slack[i];
+            if s < 0.0 {
+                c.slack = Some(match c.slack {
+                    None => (t, t, s),
+                    Some((t0, _, lo)) => (t0, t, lo.min(s)),
+                });
+            }
         }
     }
 
@@ -663,13 +698,18 @@ impl<'a> Sim<'a> {
             drag_area: aux.cds,
             added_mass: aux.added_mass,
             loads: aux.loads.clone(),
+            slack: aux.slack.iter().map(|s| *s < 0.0).collect(),
             load_factor: aux.load_factor,
             stage: self.stages.len(),
             event,
         }
     }
 
-    fn run(mut self) -> Result<Flight> {
+    fn run(self) -> Result<Flight> {
+        Ok(self.run_inner()?.0)
+    }
+
+    fn run_inner(mut self) -> Result<(Flight, Vec<Sample>)> {
         let m = self.m;
         let settings = Settings {
             rtol: m.solver.rtol,
@@ -709,13 +749,28 @@ impl<'a> Sim<'a> {
                         + m.solver.output_interval;
                 }
             }
-            self.segments += 1;
-            let (t_stop, y_stop, why) = match m.solver.method {
-                Method::Dopri5 => {
-                    self.integrate_piece::<Dopri5<4>>(&cfg, &env, settings, t_next, &mut aux)?
+            if self.t > 0.0 && self.y[1] <= 0.0 {
+                // An event root found within rounding of h = 0 (a height trigger at 1e-9 m):
+                // the store is on the ground already, so this instant is the impact.
+                if self.opts.trajectory {
+                    let r = self.row(self.t, &self.y, &aux, &cfg, Some("impact".into()));
+                    self.rows.push(r);
                 }
-                Method::Dop853 => {
-                    self.integrate_piece::<Dop853<4>>(&cfg, &env, settings, t_next, &mut aux)?
+                stop = Stop::Ground;
+                break;
+            }
+            self.segments += 1;
+            let hover = is_retro(&cfg) && self.air_speed(&self.y) <= stall_speed(m.solver.atol);
+            let (t_stop, y_stop, why) = if hover {
+                self.hover(&cfg, &env, t_next, &aux)
+            } else {
+                match m.solver.method {
+                    Method::Dopri5 => {
+                        self.integrate_piece::<Dopri5<4>>(&cfg, &env, settings, t_next, &mut aux)?
+                    }
+                    Method::Dop853 => {
+                        self.integrate_piece::<Dop853<4>>(&cfg, &env, settings, t_next, &mut aux)?
+                    }
                 }
             };
             self.t = t_stop;
@@ -724,6 +779,13 @@ impl<'a> Sim<'a> {
             match why {
                 Stop::Ground => break,
                 Stop::Knot => {}
+                Stop::Stall => {
+                    // Within the stall threshold of Va = 0: snap to the air's velocity; the
+                    // next piece hovers (the error is O(threshold²) in height).
+                    let (w, _) = m.wind.at(self.y[1]);
+                    self.y[2] = w;
+                    self.y[3] = 0.0;
+                }
                 Stop::Height(e) => {
                     let changed = self.apply_instant(Some(e))?;
                     if changed {
@@ -751,7 +813,46 @@ impl<'a> Sim<'a> {
                 time: self.t,
             });
         }
-        self.finish()
+        let samples = std::mem::take(&mut self.samples);
+        Ok((self.finish()?, samples))
+    }
+
+    /// A piece at `Va = 0` under a backward thrust stronger than the weight (MODEL.md's û
+    /// flips as soon as the store moves, so the thrust always opposes the motion): the
+    /// Filippov solution is `Va ≡ 0` — the store moves with the air, `a = 0`, loads 0, load
+    /// factor 1 — until the next breakpoint (the impulse's end at the latest).
+    fn hover(&mut self, cfg: &Config, env: &Env, t_next: f64, aux: &Aux) -> (f64, [f64; 4], Stop) {
+        let (t0, y0) = (self.t, self.y);
+        let (w, _) = self.m.wind.at(y0[1]);
+        let at = |t: f64| [y0[0] + w * (t - t0), y0[1], w, 0.0];
+        let mut still = aux.clone();
+        still.ax = 0.0;
+        still.ah = 0.0;
+        still.air_speed = 0.0;
+        still.load_factor = 1.0;
+        still.loads.iter_mut().for_each(|l| *l = 0.0);
+        still.slack.iter_mut().for_each(|l| *l = 0.0);
+        let _ = env;
+        self.update_peaks(t0, &still, cfg.mass);
+        self.update_peaks(t_next, &still, cfg.mass);
+        if self.opts.trajectory {
+            let dt = self.m.solver.output_interval;
+            let mut guard = 0usize;
+            while self.next_output <= t_next && guard < 10_000_000 {
+                let to = self.next_output;
+                if to > t0 {
+                    let r = self.row(to, &at(to), &still, cfg, None);
+                    self.rows.push(r);
+                }
+                self.next_output += dt;
+                guard += 1;
+            }
+        }
+        match self.hovers.last_mut() {
+            Some(last) if last.1 == t0 => last.1 = t_next,
+            _ => self.hovers.push((t0, t_next)),
+        }
+        (t_next, at(t_next), Stop::Breakpoint)
     }
 
     /// Names of the events that fired at the current instant.
@@ -831,22 +932,44 @@ impl<'a> Sim<'a> {
             end_samples,
             scratch,
         } = &mut b;
-        // Local-maximum detectors: previous two sample values per quantity.
+        // Peak detectors. The loads and the load factor are sampled at every step end (the
+        // piece's start is its right limit, its end the left limit at the breakpoint or root),
+        // the jerk by the chord |Δa|/Δt of every step. A sample that is a local maximum of its
+        // sequence is refined by Brent's method on the dense output of the steps beside it; the
+        // piece's ends count as neighbours of −∞, so a maximum inside the first or the last
+        // step of a piece is refined too.
         let nq = 1 + m.parachutes.len();
         let sample = |aux: &Aux, q: usize| if q == 0 { aux.load_factor } else { aux.loads[q - 1] };
+        let mut tracked = vec![false; nq];
+        tracked[0] = true;
+        for term in &cfg.terms {
+            tracked[1 + term.chute] = true;
+        }
         // `aux` holds the full evaluation at the start of the piece (made by the caller;
         // the integrator's light stages leave it alone).
         hist.clear();
-        hist.extend((0..nq).map(|q| [f64::NAN, sample(aux, q)]));
+        hist.extend((0..nq).map(|q| [f64::NEG_INFINITY, sample(aux, q)]));
         end_samples.clear();
         end_samples.resize(nq, 0.0);
         if scratch.loads.len() != m.parachutes.len() {
             *scratch = self.new_aux();
         }
-        let mut prev_dense: Option<S::Dense> = None;
+        let t_piece = self.t;
+        let retro = is_retro(cfg);
+        let stall = stall_speed(m.solver.atol);
+        // The dense outputs of the last three steps, newest last.
+        let mut steps: [Option<S::Dense>; 3] = [None, None, None];
         let mut prev_acc = [aux.ax, aux.ah];
-        let mut best_jerk_step: Option<S::Dense> = None;
-        let mut best_jerk = self.peak_jerk.value;
+        // The jerk's sequence starts with its right limit at the piece's start (a true value,
+        // not a chord) and ends with its left limit at the piece's end.
+        let j0 = jerk_at(cfg, env, t_piece, &self.y, t_piece, t_next, scratch);
+        if j0 > self.peak_jerk.value {
+            self.peak_jerk = Peak {
+                value: j0,
+                time: t_piece,
+            };
+        }
+        let mut jhist = [f64::NEG_INFINITY, j0];
         loop {
             if self.stats.steps + ode.work().steps >= m.solver.max_steps {
                 return Err(Error::StepLimit {
@@ -869,22 +992,23 @@ impl<'a> Sim<'a> {
             // aux is filled below at the point where this step ends (step end or root).
             let (t_new, y_new, _) = ode.point();
             // Earliest root in this step.
-            let mut root: Option<(f64, Stop)> = None;
-            let mut consider = |g0: f64, g1: f64, comp: &dyn Fn(f64) -> f64, why: Stop| {
+            let mut root: Option<(f64, Stop, f64)> = None;
+            let mut consider = |g0: f64, g1: f64, comp: &dyn Fn(f64) -> f64, why: Stop, level: f64| {
                 if (g0 > 0.0 && g1 <= 0.0) || (g0 < 0.0 && g1 >= 0.0) {
                     let tr = ode::brent(comp, t_old, t_new, g0, g1, 1e-13 * t_new.abs().max(1.0), 200);
-                    if root.is_none_or(|(t0, _)| tr < t0) {
-                        root = Some((tr, why));
+                    if root.is_none_or(|(t0, _, _)| tr < t0) {
+                        root = Some((tr, why, level));
                     }
                 }
             };
-            consider(y_old[1], y_new[1], &|t| dense.component(t, 1), Stop::Ground);
+            consider(y_old[1], y_new[1], &|t| dense.component(t, 1), Stop::Ground, 0.0);
             for &(e, hk) in heights.iter() {
                 consider(
                     y_old[1] - hk,
                     y_new[1] - hk,
                     &|t| dense.component(t, 1) - hk,
                     Stop::Height(e),
+                    hk,
                 );
             }
             for (k, &hk) in self.knots.iter().enumerate() {
@@ -893,29 +1017,55 @@ impl<'a> Sim<'a> {
                 } else {
                     y_old[1] - hk
                 };
-                consider(g0, y_new[1] - hk, &|t| dense.component(t, 1) - hk, Stop::Knot);
+                consider(g0, y_new[1] - hk, &|t| dense.component(t, 1) - hk, Stop::Knot, hk);
+            }
+            if retro {
+                let va = |y: &[f64; 4]| {
+                    let (w, _) = if env.calm { (0.0, 0.0) } else { env.wind.at(y[1]) };
+                    ((y[2] - w).powi(2) + y[3] * y[3]).sqrt()
+                };
+                consider(
+                    va(&y_old) - stall,
+                    va(&y_new) - stall,
+                    &|t| va(&dense.at(t)) - stall,
+                    Stop::Stall,
+                    f64::NAN,
+                );
             }
             let (t_end, y_end, stop) = match root {
-                Some((tr, why)) => {
+                Some((tr0, why, level)) => {
                     // Redo the step from its start to the root with the error-controlled
                     // 5th-order formula: the interpolant (4th order) locates the root, the
                     // step gives the state there (restarting from the interpolant would
-                    // carry its larger error into the rest of the flight).
-                    ode.rewind(t_old, y_old, f_old);
-                    let mut redone = false;
-                    for _ in 0..1000 {
-                        if ode.point().0 >= tr {
+                    // carry its larger error into the rest of the flight). The interpolant's
+                    // error leaves the redone height off the level by up to its own error
+                    // (mm at loose tolerances): Newton steps on t (dh/dt = vh), each redoing
+                    // the step, bring it within 1 nm.
+                    let mut tr = tr0;
+                    let mut yr = y_old;
+                    for attempt in 0..8 {
+                        ode.rewind(t_old, y_old, f_old);
+                        let mut redone = false;
+                        for _ in 0..1000 {
+                            if ode.point().0 >= tr {
+                                break;
+                            }
+                            ode.step_marked(tr, &mut |t, y: &[f64; 4], dy: &mut [f64; 4], e| {
+                                rhs_marked(cfg, env, t, y, dy, aux, e)
+                            })?;
+                            redone = true;
+                        }
+                        yr = ode.point().1;
+                        if !redone {
+                            let mut dy = [0.0; 4];
+                            rhs(cfg, env, tr, &yr, &mut dy, aux);
+                        }
+                        let g = yr[1] - level;
+                        let t_try = tr - g / yr[3];
+                        if g.abs() <= 1e-9 || attempt == 7 || !(t_try > t_old && t_try <= t_next) {
                             break;
                         }
-                        ode.step_marked(tr, &mut |t, y: &[f64; 4], dy: &mut [f64; 4], e| {
-                            rhs_marked(cfg, env, t, y, dy, aux, e)
-                        })?;
-                        redone = true;
-                    }
-                    let yr = ode.point().1;
-                    if !redone {
-                        let mut dy = [0.0; 4];
-                        rhs(cfg, env, tr, &yr, &mut dy, aux);
+                        tr = t_try;
                     }
                     (tr, yr, Some(why))
                 }
@@ -930,66 +1080,90 @@ impl<'a> Sim<'a> {
                     },
                 ),
             };
-            // Peaks: values at the end point, then refine interior local maxima.
+            // Peaks: the values at the end point, then the local maxima of the samples.
             let mass = cfg.mass;
             self.update_peaks(t_end, aux, mass);
             for (q, es) in end_samples.iter_mut().enumerate() {
                 *es = sample(aux, q);
             }
-            let jerk = ((aux.ax - prev_acc[0]).powi(2) + (aux.ah - prev_acc[1]).powi(2)).sqrt()
+            let chord = ((aux.ax - prev_acc[0]).powi(2) + (aux.ah - prev_acc[1]).powi(2)).sqrt()
                 / (t_end - t_old).max(1e-300);
-            if jerk > best_jerk {
-                best_jerk = jerk;
-                self.peak_jerk = Peak {
-                    value: jerk,
-                    time: 0.5 * (t_old + t_end),
-                };
-                best_jerk_step = Some(dense);
-            }
             prev_acc = [aux.ax, aux.ah];
-            if let Some(pd) = prev_dense {
-                for q in 0..nq {
-                    let [a, b] = hist[q];
-                    let c = end_samples[q];
-                    let running = if q == 0 {
-                        self.peak_n.value
-                    } else {
-                        self.chutes[q - 1].peak.map_or(f64::NEG_INFINITY, |p| p.0)
+            steps = [steps[1], steps[2], Some(dense)];
+            let last = stop.is_some();
+            const NONE: f64 = f64::NEG_INFINITY;
+            for q in 0..nq {
+                if !tracked[q] {
+                    continue;
+                }
+                let [a, b] = hist[q];
+                let c = end_samples[q];
+                // `b` is the sample at t_old, between the previous step (if any) and this one.
+                if is_local_max(a, b, c) && b + spread(a, b, c) >= self.running_peak(q) {
+                    let lo = steps[1].map_or(t_old, |d| d.span().0);
+                    self.refine_sample(cfg, env, &steps, q, lo, t_end, scratch, mass);
+                }
+                // `c`, the left limit at the piece's end, rising into it.
+                if last && is_local_max(b, c, NONE) && c + spread(b, c, NONE) >= self.running_peak(q) {
+                    self.refine_sample(cfg, env, &steps, q, t_old, t_end, scratch, mass);
+                }
+                hist[q] = [b, c];
+            }
+            // Jerk: `jhist[1]` is the previous step's chord; its window is that step and both
+            // neighbours. A chord is a lower bound of the jerk in its step, hence the wide gate.
+            let [ja, jb] = jhist;
+            let piece_lo = |d: Option<S::Dense>| d.map_or(t_old, |d| d.span().0);
+            if is_local_max(ja, jb, chord) && jb + 2.0 * spread(ja, jb, chord) >= self.peak_jerk.value {
+                let lo = piece_lo(steps[0].or(steps[1]));
+                self.refine_jerk(cfg, env, &steps, lo, t_end, t_piece, scratch);
+            }
+            if last {
+                let je = jerk_at(cfg, env, t_end, &y_end, t_piece, t_end, scratch);
+                if je > self.peak_jerk.value {
+                    self.peak_jerk = Peak {
+                        value: je,
+                        time: t_end,
                     };
-                    if b >= a && b >= c && b >= running - 1e-9 * running.abs() && (b > a || b > c) {
-                        let (pd_t0, tm) = pd.span();
-                        let eval_q = |t: f64, aux: &mut Aux| {
-                            let yy = if t <= tm { pd.at(t) } else { dense.at(t) };
-                            let mut dy = [0.0; 4];
-                            rhs(cfg, env, t, &yy, &mut dy, aux);
-                            sample(aux, q)
-                        };
-                        let (tq, vq) = ode::maximize(
-                            |t| eval_q(t, scratch),
-                            pd_t0,
-                            t_end,
-                            // Near a smooth maximum the value's error is quadratic in
-                            // the abscissa's: 1e-5 of the interval leaves ~1e-10 relative.
-                            1e-5 * (t_end - pd_t0),
-                            100,
-                        );
-                        if q == 0 {
-                            if vq > self.peak_n.value {
-                                self.peak_n = Peak { value: vq, time: tq };
-                            }
-                        } else {
-                            let c = &mut self.chutes[q - 1];
-                            if c.peak.is_none_or(|p| vq > p.0) {
-                                c.peak = Some((vq, tq, mass));
-                            }
-                        }
-                    }
+                }
+                if is_local_max(jb, chord, je) && chord + 2.0 * spread(jb, chord, je) >= self.peak_jerk.value
+                {
+                    let lo = piece_lo(steps[1]);
+                    self.refine_jerk(cfg, env, &steps, lo, t_end, t_piece, scratch);
+                }
+                if is_local_max(chord, je, NONE) && je + 2.0 * spread(chord, je, NONE) >= self.peak_jerk.value
+                {
+                    self.refine_jerk(cfg, env, &steps, t_old, t_end, t_piece, scratch);
                 }
             }
-            for q in 0..nq {
-                hist[q] = [hist[q][1], end_samples[q]];
+            jhist = [jb, chord];
+            if self.sampling > 0 {
+                let n = self.sampling;
+                for j in 0..=n {
+                    let t = if j == n {
+                        t_end
+                    } else {
+                        t_old + (t_end - t_old) * j as f64 / n as f64
+                    };
+                    let y = match j {
+                        0 => y_old,
+                        _ if j == n => y_end,
+                        _ => dense.at(t),
+                    };
+                    let mut dy = [0.0; 4];
+                    rhs(cfg, env, t, &y, &mut dy, scratch);
+                    let loads = (0..m.parachutes.len())
+                        .map(|i| if tracked[1 + i] { scratch.loads[i] } else { 0.0 })
+                        .collect();
+                    let load_factor = scratch.load_factor;
+                    let jerk = jerk_at(cfg, env, t, &y, t_piece, t_end, scratch);
+                    self.samples.push(Sample {
+                        time: t,
+                        loads,
+                        load_factor,
+                        jerk,
+                    });
+                }
             }
-            prev_dense = Some(dense);
             // Trajectory rows at the output interval.
             if self.opts.trajectory {
                 let dt = m.solver.output_interval;
@@ -1013,10 +1187,6 @@ impl<'a> Sim<'a> {
                 }
             }
             if let Some(why) = stop {
-                // Refine the jerk of the best step of this piece on a finer grid.
-                if let Some(d) = best_jerk_step {
-                    self.refine_jerk(cfg, env, &d, t_end);
-                }
                 self.stats = add(self.stats, ode.work());
                 self.buf = b;
                 return Ok((t_end, y_end, why));
@@ -1024,28 +1194,87 @@ impl<'a> Sim<'a> {
         }
     }
 
-    /// Chord jerk on 8 sub-intervals of one step (the step's chord is a lower bound).
-    fn refine_jerk(&mut self, cfg: &Config, env: &Env, d: &impl Interpolant<4>, t_cap: f64) {
-        let mut aux = self.new_aux();
-        let (t0, t1) = d.span();
-        let t1 = t1.min(t_cap);
-        let n = 8;
-        let mut prev: Option<(f64, f64, f64)> = None;
-        for j in 0..=n {
-            let t = t0 + (t1 - t0) * f64::from(j) / f64::from(n);
-            let y = d.at(t);
-            let mut dy = [0.0; 4];
-            rhs(cfg, env, t, &y, &mut dy, &mut aux);
-            if let Some((tp, axp, ahp)) = prev {
-                let jerk = ((aux.ax - axp).powi(2) + (aux.ah - ahp).powi(2)).sqrt() / (t - tp);
-                if jerk > self.peak_jerk.value {
-                    self.peak_jerk = Peak {
-                        value: jerk,
-                        time: 0.5 * (t + tp),
-                    };
+    /// The running peak of quantity `q` (0: load factor, `1 + i`: parachute `i`'s load).
+    fn running_peak(&self, q: usize) -> f64 {
+        if q == 0 {
+            self.peak_n.value
+        } else {
+            self.chutes[q - 1].peak.map_or(f64::NEG_INFINITY, |p| p.0)
+        }
+    }
+
+    /// Maximise quantity `q` on `[lo, hi]` over the dense output of `steps` and keep the
+    /// maximum if it beats the running peak. The end points are samples already counted.
+    #[allow(clippy::too_many_arguments)]
+    fn refine_sample<D: Interpolant<4>>(
+        &mut self,
+        cfg: &Config,
+        env: &Env,
+        steps: &[Option<D>; 3],
+        q: usize,
+        lo: f64,
+        hi: f64,
+        scratch: &mut Aux,
+        mass: f64,
+    ) {
+        if hi <= lo {
+            return;
+        }
+        let (tq, vq) = ode::maximize(
+            |t| {
+                let y = state_at(steps, t);
+                let mut dy = [0.0; 4];
+                rhs(cfg, env, t, &y, &mut dy, scratch);
+                if q == 0 {
+                    scratch.load_factor
+                } else {
+                    scratch.loads[q - 1]
                 }
+            },
+            lo,
+            hi,
+            // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-5
+            // of the interval leaves ~1e-10 relative.
+            1e-5 * (hi - lo),
+            100,
+        );
+        if q == 0 {
+            if vq > self.peak_n.value {
+                self.peak_n = Peak { value: vq, time: tq };
             }
-            prev = Some((t, aux.ax, aux.ah));
+        } else {
+            let c = &mut self.chutes[q - 1];
+            if c.peak.is_none_or(|p| vq > p.0) {
+                c.peak = Some((vq, tq, mass));
+            }
+        }
+    }
+
+    /// Maximise the jerk `|da/dt|` ([`jerk_at`]) inside `[lo, hi]` over the dense output of
+    /// `steps`; `t_piece` is the start of the piece and `hi` never passes its end.
+    #[allow(clippy::too_many_arguments)]
+    fn refine_jerk<D: Interpolant<4>>(
+        &mut self,
+        cfg: &Config,
+        env: &Env,
+        steps: &[Option<D>; 3],
+        lo: f64,
+        hi: f64,
+        t_piece: f64,
+        scratch: &mut Aux,
+    ) {
+        if hi <= lo {
+            return;
+        }
+        // The piece's own ends are evaluated by the caller, from the exact states there (the
+        // interpolant's state at a root may sit on the other side of a wind-table knot).
+        let j = |t: f64| jerk_at(cfg, env, t, &state_at(steps, t), t_piece, hi, scratch);
+        let best = ode::maximize(j, lo, hi, 1e-5 * (hi - lo), 100);
+        if best.1 > self.peak_jerk.value {
+            self.peak_jerk = Peak {
+                value: best.1,
+                time: best.0,
+            };
         }
     }
 
@@ -1107,6 +1336,33 @@ impl<'a> Sim<'a> {
             "snatch force is not modelled: the model has no line elasticity".to_string(),
             "peak loads and load factor are suprema over the flight, left limits included".to_string(),
         ];
+        for (c, p) in self.chutes.iter().zip(&m.parachutes) {
+            if let Some((t0, t1, lo)) = c.slack {
+                notes.push(format!(
+                    "{}: slack risers: the load formula (eq. 5) went negative, down to {lo:.1} N, \
+                     between t = {t0:.4} s and {t1:.4} s; risers carry tension only, so the load is \
+                     reported as 0 there (trajectory column slack_{})",
+                    p.name, p.name
+                ));
+            }
+        }
+        for (c, p) in self.chutes.iter().zip(&m.parachutes) {
+            if jerk_unbounded(c.fill_started, p.filling.a, p.filling.b, m.added_mass_rate_term) {
+                notes.push(format!(
+                    "peak_jerk: the jerk is unbounded at the start of filling of {} (B = {} < 4/3 \
+                     with the added-mass rate term: d(ṁ_a·Va)/dt grows like τ^(3B/2 − 2)); \
+                     peak_jerk is the largest value found, not a supremum",
+                    p.name, p.filling.b
+                ));
+            }
+        }
+        for &(t0, t1) in &self.hovers {
+            notes.push(format!(
+                "the air speed reached 0 at t = {t0:.4} s under a backward thrust stronger than the \
+                 weight: the store moved with the air (û flips with any motion, so the thrust holds \
+                 Va = 0) until t = {t1:.4} s"
+            ));
+        }
         if !m.added_mass_rate_term {
             notes.push("added-mass rate term off (the paper's eq. 10)".into());
         }
@@ -1157,6 +1413,86 @@ impl<'a> Sim<'a> {
             },
         }
     }
+}
+
+/// A backward thrust stronger than the weight: `Σ F cos δ < −m g`, so that at small `Va` the
+/// air speed decreases whatever the direction `û` (a∥ < 0) and reaches 0 in finite time.
+fn is_retro(cfg: &Config) -> bool {
+    cfg.thrust_par < -cfg.mass * G
+}
+
+/// The air speed below which a retro piece counts as stopped: `√atol` m/s (1 mm/s at the
+/// default), so that snapping to `Va = 0` moves the height by O(atol).
+fn stall_speed(atol: f64) -> f64 {
+    atol.sqrt().min(1e-2)
+}
+
+/// The jerk has no supremum when a canopy that started filling has `A > 0` and `1 ≤ B < 4/3`
+/// and the rate term is on: `ṁ_a ∝ (CdS)^{1/2}·d(CdS)/dt ∝ τ^{3B/2 − 1}`, whose derivative
+/// `∝ τ^{3B/2 − 2}` is unbounded as `τ → 0+`.
+pub fn jerk_unbounded(fill_started: bool, a: f64, b: f64, rate_term: bool) -> bool {
+    fill_started && rate_term && a > 0.0 && (1.0..4.0 / 3.0).contains(&b)
+}
+
+/// `b` is a local maximum of the samples `a, b, c` (`−∞` stands for "no neighbour").
+fn is_local_max(a: f64, b: f64, c: f64) -> bool {
+    b.is_finite() && b >= a && b >= c && (b > a || b > c)
+}
+
+/// How much the samples around `b` vary: a bound of how far a smooth maximum between them
+/// can rise above `b`.
+fn spread(a: f64, b: f64, c: f64) -> f64 {
+    let d = |x: f64| if x.is_finite() { (b - x).abs() } else { 0.0 };
+    d(a) + d(c)
+}
+
+/// The state at `t` from whichever of the steps' dense outputs covers it (newest first).
+fn state_at<D: Interpolant<4>>(steps: &[Option<D>; 3], t: f64) -> [f64; 4] {
+    let mut last = None;
+    for d in steps.iter().rev().flatten() {
+        if t >= d.span().0 {
+            return d.at(t);
+        }
+        last = Some(d);
+    }
+    last.map_or([f64::NAN; 4], |d| d.at(t))
+}
+
+/// The jerk `|da/dt|` of the solution through `(t, y)`: the derivative of
+/// `φ(s) = a(t + s, y + s·f(t, y))` at `s = 0` (φ′(0) is da/dt along the flow), by a central
+/// difference, or a one-sided three-point one within `δ` of the piece's ends `[lo, hi]` so
+/// that only the piece's own smooth right-hand side is used. `δ = 1e-6·max(1, |t|)` s.
+fn jerk_at(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], lo: f64, hi: f64, aux: &mut Aux) -> f64 {
+    let mut f = [0.0; 4];
+    rhs_light(cfg, env, t, y, &mut f, aux);
+    let d = (1e-6 * t.abs().max(1.0)).min(0.25 * (hi - lo));
+    if d <= 0.0 {
+        return 0.0;
+    }
+    let mut acc = |s: f64| {
+        let ys = [y[0] + s * f[0], y[1] + s * f[1], y[2] + s * f[2], y[3] + s * f[3]];
+        let mut dy = [0.0; 4];
+        rhs_light(cfg, env, t + s, &ys, &mut dy, aux);
+        [dy[2], dy[3]]
+    };
+    let a0 = [f[2], f[3]];
+    let (jx, jh) = if t - d >= lo && t + d <= hi {
+        let (p, m) = (acc(d), acc(-d));
+        ((p[0] - m[0]) / (2.0 * d), (p[1] - m[1]) / (2.0 * d))
+    } else if t + 2.0 * d <= hi {
+        let (p1, p2) = (acc(d), acc(2.0 * d));
+        (
+            (-3.0 * a0[0] + 4.0 * p1[0] - p2[0]) / (2.0 * d),
+            (-3.0 * a0[1] + 4.0 * p1[1] - p2[1]) / (2.0 * d),
+        )
+    } else {
+        let (m1, m2) = (acc(-d), acc(-2.0 * d));
+        (
+            (3.0 * a0[0] - 4.0 * m1[0] + m2[0]) / (2.0 * d),
+            (3.0 * a0[1] - 4.0 * m1[1] + m2[1]) / (2.0 * d),
+        )
+    };
+    (jx * jx + jh * jh).sqrt()
 }
 
 fn add(a: ode::Stats, b: ode::Stats) -> ode::Stats {

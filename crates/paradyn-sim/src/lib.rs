@@ -17,6 +17,6 @@ pub mod units;
 pub mod wind;
 
 pub use error::{Error, Result};
-pub use flight::{fly, fly_summary, FlyOptions};
+pub use flight::{fly, fly_sampled, fly_summary, FlyOptions};
 pub use model::{Model, Param};
 pub use summary::{Flight, Summary};

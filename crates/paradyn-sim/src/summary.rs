@@ -155,8 +155,11 @@ pub struct Row {
     pub mass: f64,
     pub drag_area: f64,
     pub added_mass: f64,
-    /// Opening load of each parachute, in model order (N; 0 when not deployed or gone).
+    /// Opening load of each parachute, in model order (N; 0 when not deployed or gone, and 0
+    /// where the eq. 5 formula is negative: risers carry tension only).
     pub loads: Vec<f64>,
+    /// Per parachute: the risers are slack here (the formula was negative, the load is 0).
+    pub slack: Vec<bool>,
     pub load_factor: f64,
     /// The stage's `number` (1 = first stage).
     pub stage: usize,
@@ -193,6 +196,7 @@ impl Trajectory {
         .to_vec();
         cols.extend(self.parachute_names.iter().map(|n| format!("load_{n}_N")));
         cols.push("load_factor_g".into());
+        cols.extend(self.parachute_names.iter().map(|n| format!("slack_{n}")));
         cols.push("stage".into());
         cols.push("event".into());
         cols
@@ -218,8 +222,20 @@ impl Row {
         ];
         v.extend(&self.loads);
         v.push(self.load_factor);
+        v.extend(self.slack.iter().map(|s| if *s { 1.0 } else { 0.0 }));
         v
     }
+}
+
+/// One sample of the dense output ([`crate::flight::fly_sampled`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sample {
+    pub time: f64,
+    /// Load of each parachute (N; 0 when not filling or open).
+    pub loads: Vec<f64>,
+    pub load_factor: f64,
+    /// `|da/dt|` with the piece's own right-hand side (m/s³).
+    pub jerk: f64,
 }
 
 /// A flown scenario.

@@ -1,6 +1,6 @@
 //! Property: random valid scenarios never panic and always land, and what they report is
 //! physical (finite, impact at h = 0 after every fired event, loads non-negative where open).
-use paradyn_sim::{fly_summary, Model};
+use paradyn_sim::{fly, fly_summary, FlyOptions, Model};
 use proptest::prelude::*;
 use serde_json::json;
 
@@ -68,7 +68,21 @@ proptest! {
     #[test]
     fn random_valid_scenarios_land(v in scenario()) {
         let model = Model::from_value(&v).expect("generated scenarios are valid");
-        let s = fly_summary(&model).expect("every such flight lands");
+        let f = fly(&model, FlyOptions { trajectory: true }).expect("every such flight lands");
+        let s = f.summary;
+        let rows = f.trajectory.unwrap().rows;
+        // Impact at h = 0 (the README promises better than 1 mm; Newton gives 1 nm).
+        let last = rows.last().unwrap();
+        prop_assert_eq!(last.event.as_deref(), Some("impact"));
+        prop_assert!(last.h.abs() < 1e-6, "impact row at h = {}", last.h);
+        prop_assert!(rows.iter().all(|r| r.h >= -1e-6), "no row below ground");
+        // Risers carry tension only: every load non-negative, 0 where slack.
+        for r in &rows {
+            for (l, slack) in r.loads.iter().zip(&r.slack) {
+                prop_assert!(l.is_finite() && *l >= 0.0, "load {} at {}", l, r.time);
+                prop_assert!(!*slack || *l == 0.0);
+            }
+        }
         prop_assert!(s.impact.time.is_finite() && s.impact.time > 0.0);
         prop_assert!(s.impact.velocity.is_finite() && s.impact.velocity >= 0.0);
         prop_assert!(s.impact.range.is_finite());
@@ -78,7 +92,8 @@ proptest! {
         }
         for p in &s.parachutes {
             if let Some(f) = p.peak_load {
-                prop_assert!(f.is_finite());
+                prop_assert!(f.is_finite() && f >= 0.0, "{} peak {}", p.name, f);
+                prop_assert!(p.fill_start_time.is_some());
             }
         }
     }
