@@ -423,56 +423,128 @@ fn missing_file_and_bad_flags_exit_2() {
 #[test]
 fn reference_cases_agree_with_the_independent_implementation() {
     // tools/reference holds an independent Python implementation of MODEL.md (scipy DOP853
-    // at rtol 1e-12) and its outputs for nine cases; the acceptance tolerances of issue 2
-    // are 1e-5 relative for impact, fill-start and event values, 2e-3 for peaks.
-    let cases = root().join("tools/reference/cases");
+    // at rtol 1e-12) and its outputs: eleven hand-made cases in cases/ and twenty random
+    // SIRAC-like drops in random/cases/ (made by random/make_cases.py). The README states
+    // what was measured at the default tolerance (rtol = atol = 1e-6): impact, event and
+    // fill-start values within 1.2e-6 relative (2.1e-7 on the eleven hand-made cases),
+    // peak loads and load factor within 2e-6, terminal velocities to rounding; checked
+    // at 2e-6, 4e-6 and 1e-9. The jerk: never below the reference's by more than 1e-5, and
+    // above it by at most 5e-4 — the reference takes central differences on 2000 samples per
+    // piece, so its last sample before a fill end is up to 1e-5 s short of the left limit
+    // (r06: 3561.70 at 0.0644427 s against the one-sided limit 3562.64 at 0.0644527 s).
+    // Events are matched by name, stages by order.
     let mut n = 0;
-    for entry in std::fs::read_dir(&cases).unwrap() {
-        let case = entry.unwrap().path();
-        let reference = root().join("tools/reference/out").join(case.file_name().unwrap());
-        let want: Value = serde_json::from_str(&std::fs::read_to_string(&reference).unwrap()).unwrap();
-        let got = paradyn(&["simulate", case.to_str().unwrap(), "--format", "json"])
-            .ok()
-            .json();
-        let close = |a: &Value, b: &Value, tol: f64, what: &str| {
-            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            assert!(
-                (a - b).abs() <= tol * b.abs().max(1e-9),
-                "{}: {what} {a} vs reference {b}",
-                case.display()
+    let mut worst: Vec<(String, f64, String)> = Vec::new();
+    for dir in ["tools/reference", "tools/reference/random"] {
+        let mut cases: Vec<_> = std::fs::read_dir(root().join(dir).join("cases"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        cases.sort();
+        for case in cases {
+            let reference = root().join(dir).join("out").join(case.file_name().unwrap());
+            let want: Value = serde_json::from_str(&std::fs::read_to_string(&reference).unwrap()).unwrap();
+            let got = paradyn(&["simulate", case.to_str().unwrap(), "--format", "json"])
+                .ok()
+                .json();
+            let name = case.file_name().unwrap().to_string_lossy().into_owned();
+            let mut close = |a: &Value, b: &Value, tol: f64, what: &str| {
+                let (a, b) = (
+                    a.as_f64().unwrap_or_else(|| panic!("{name}: {what} {a}")),
+                    b.as_f64()
+                        .unwrap_or_else(|| panic!("{name}: reference {what} {b}")),
+                );
+                let e = (a - b).abs() / b.abs().max(1e-9);
+                assert!(
+                    e <= tol,
+                    "{name}: {what} {a} vs reference {b} ({e:.2e} > {tol:e})"
+                );
+                match worst.iter_mut().find(|w| w.0 == what) {
+                    Some(w) if e > w.1 => *w = (what.to_string(), e, name.clone()),
+                    Some(_) => {}
+                    None => worst.push((what.to_string(), e, name.clone())),
+                }
+            };
+            for k in ["time", "velocity", "range"] {
+                close(
+                    &got["impact"][k],
+                    &want["impact"][k],
+                    2e-6,
+                    &format!("impact.{k}"),
+                );
+            }
+            let (gp, wp) = (
+                got["parachutes"].as_array().unwrap(),
+                want["parachutes"].as_array().unwrap(),
             );
-        };
-        for k in ["time", "velocity", "range"] {
-            close(&got["impact"][k], &want["impact"][k], 1e-5, k);
-        }
-        for (g, w) in got["parachutes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(want["parachutes"].as_array().unwrap())
-        {
-            if w["fill_start_time"].is_null() {
-                assert!(g["fill_start_time"].is_null());
-                continue;
+            assert_eq!(gp.len(), wp.len(), "{name}");
+            for (g, w) in gp.iter().zip(wp) {
+                assert_eq!(g["name"], w["name"], "{name}");
+                if w["fill_start_time"].is_null() {
+                    assert!(g["fill_start_time"].is_null(), "{name}");
+                    continue;
+                }
+                for k in ["fill_start_time", "fill_start_velocity", "fill_time"] {
+                    close(&g[k], &w[k], 2e-6, k);
+                }
+                close(&g["peak_load"], &w["peak_load"], 4e-6, "peak_load");
             }
-            for k in ["fill_start_time", "fill_start_velocity", "fill_time"] {
-                close(&g[k], &w[k], 1e-5, k);
+            close(
+                &got["peak_load_factor"],
+                &want["peak_load_factor"]["value"],
+                4e-6,
+                "peak_load_factor",
+            );
+            let unbounded = got["notes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|n| n.as_str().unwrap().contains("jerk is unbounded"));
+            if !unbounded {
+                let (j, r) = (
+                    got["peak_jerk"].as_f64().unwrap(),
+                    want["peak_jerk_smooth"]["value"].as_f64().unwrap(),
+                );
+                assert!(
+                    j >= r * (1.0 - 1e-5) && j <= r * (1.0 + 5e-4),
+                    "{name}: peak_jerk {j} vs reference {r}"
+                );
             }
-            close(&g["peak_load"], &w["peak_load"], 2e-3, "peak_load");
-        }
-        for (g, w) in got["events"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(want["events"].as_array().unwrap())
-        {
-            if !w["time"].is_null() {
-                close(&g["time"], &w["time"], 1e-5, "event time");
+            for w in want["events"].as_array().unwrap() {
+                let g = got["events"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|g| g["name"] == w["name"])
+                    .unwrap_or_else(|| panic!("{name}: event {} missing", w["name"]));
+                assert_eq!(g["fired"], w["fired"], "{name}: event {}", w["name"]);
+                if w["fired"] == true {
+                    for k in ["time", "altitude", "velocity"] {
+                        close(&g[k], &w[k], 2e-6, &format!("event.{k}"));
+                    }
+                }
             }
+            let (gs, ws) = (
+                got["stages"].as_array().unwrap(),
+                want["terminal_velocity_ground"].as_array().unwrap(),
+            );
+            assert_eq!(gs.len(), ws.len(), "{name}: stages");
+            for (g, w) in gs.iter().zip(ws) {
+                close(&g["start_time"], &w["start_time"], 2e-6, "stage.start_time");
+                close(
+                    &g["terminal_velocity"],
+                    &w["terminal_velocity_ground"],
+                    1e-9,
+                    "terminal_velocity",
+                );
+            }
+            n += 1;
         }
-        n += 1;
     }
-    assert!(n >= 9, "{n} reference cases");
+    for (what, e, case) in &worst {
+        eprintln!("worst {what}: {e:.2e} ({case})");
+    }
+    assert!(n >= 31, "{n} reference cases");
 }
 
 #[test]

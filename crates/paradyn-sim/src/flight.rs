@@ -1460,12 +1460,12 @@ fn state_at<D: Interpolant<4>>(steps: &[Option<D>; 3], t: f64) -> [f64; 4] {
 
 /// The jerk `|da/dt|` of the solution through `(t, y)`: the derivative of
 /// `φ(s) = a(t + s, y + s·f(t, y))` at `s = 0` (φ′(0) is da/dt along the flow), by a central
-/// difference, or a one-sided three-point one within `δ` of the piece's ends `[lo, hi]` so
+/// difference, or a one-sided three-point one within `3δ` of the piece's ends `[lo, hi]` so
 /// that only the piece's own smooth right-hand side is used. `δ = 1e-6·max(1, |t|)` s.
 fn jerk_at(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], lo: f64, hi: f64, aux: &mut Aux) -> f64 {
     let mut f = [0.0; 4];
     rhs_light(cfg, env, t, y, &mut f, aux);
-    let d = (1e-6 * t.abs().max(1.0)).min(0.25 * (hi - lo));
+    let d = (1e-6 * t.abs().max(1.0)).min((hi - lo) / 8.0);
     if d <= 0.0 {
         return 0.0;
     }
@@ -1475,21 +1475,17 @@ fn jerk_at(cfg: &Config, env: &Env, t: f64, y: &[f64; 4], lo: f64, hi: f64, aux:
         rhs_light(cfg, env, t + s, &ys, &mut dy, aux);
         [dy[2], dy[3]]
     };
-    let a0 = [f[2], f[3]];
+    // One-sided: a quadratic through s = ±d, ±2d, ±3d, not through the centre, whose state
+    // may lie a rounding error on the far side of a wind-table knot at a root.
     let (jx, jh) = if t - d >= lo && t + d <= hi {
         let (p, m) = (acc(d), acc(-d));
         ((p[0] - m[0]) / (2.0 * d), (p[1] - m[1]) / (2.0 * d))
-    } else if t + 2.0 * d <= hi {
-        let (p1, p2) = (acc(d), acc(2.0 * d));
-        (
-            (-3.0 * a0[0] + 4.0 * p1[0] - p2[0]) / (2.0 * d),
-            (-3.0 * a0[1] + 4.0 * p1[1] - p2[1]) / (2.0 * d),
-        )
     } else {
-        let (m1, m2) = (acc(-d), acc(-2.0 * d));
+        let e = if t + 3.0 * d <= hi { d } else { -d };
+        let (p1, p2, p3) = (acc(e), acc(2.0 * e), acc(3.0 * e));
         (
-            (3.0 * a0[0] - 4.0 * m1[0] + m2[0]) / (2.0 * d),
-            (3.0 * a0[1] - 4.0 * m1[1] + m2[1]) / (2.0 * d),
+            (-2.5 * p1[0] + 4.0 * p2[0] - 1.5 * p3[0]) / e,
+            (-2.5 * p1[1] + 4.0 * p2[1] - 1.5 * p3[1]) / e,
         )
     };
     (jx * jx + jh * jh).sqrt()
