@@ -235,6 +235,8 @@ struct ChuteState {
     full_open_time: Option<f64>,
     release_time: Option<f64>,
     peak: Option<(f64, f64, f64)>,
+    /// Line stretch came at an air speed below [`AIRFLOW_START`]: (time, air speed then).
+    awaiting_air: Option<(f64, f64)>,
     /// Slack risers seen at a sample: (first time, last time, most negative formula value).
     slack: Option<(f64, f64, f64)>,
 }
@@ -262,6 +264,8 @@ enum Stop {
     Knot,
     /// The air speed fell to the stall threshold under a backward thrust above the weight.
     Stall,
+    /// The air speed rose to [`AIRFLOW_START`] while a canopy waits for airflow.
+    Airflow,
 }
 
 /// A tracked supremum with its local-maximum detector.
@@ -478,11 +482,14 @@ impl<'a> Sim<'a> {
                 if c.attached && !c.fill_started {
                     if let Some(ts) = c.fill_start {
                         if due(ts, t) {
-                            if va < 1e-9 {
-                                return Err(Error::ZeroAirspeed {
-                                    time: t,
-                                    parachute: self.m.parachutes[i].name.clone(),
-                                });
+                            if va < AIRFLOW_START * (1.0 - 1e-4) {
+                                // No airflow to inflate it (t_f = C√S/V0 would be unbounded):
+                                // it waits until the air speed reaches AIRFLOW_START.
+                                c.awaiting_air.get_or_insert((t, va));
+                                continue;
+                            }
+                            if c.awaiting_air.is_some() {
+                                c.fill_start = Some(t);
                             }
                             let p = &self.m.parachutes[i];
                             c.fill_started = true;
@@ -779,6 +786,12 @@ impl<'a> Sim<'a> {
             match why {
                 Stop::Ground => break,
                 Stop::Knot => {}
+                Stop::Airflow => {
+                    let changed = self.apply_instant(None)?;
+                    if changed {
+                        self.note_stage();
+                    }
+                }
                 Stop::Stall => {
                     // Within the stall threshold of Va = 0: snap to the air's velocity; the
                     // next piece hovers (the error is O(threshold²) in height).
@@ -956,6 +969,10 @@ impl<'a> Sim<'a> {
         }
         let t_piece = self.t;
         let retro = is_retro(cfg);
+        let awaiting_air = self
+            .chutes
+            .iter()
+            .any(|c| c.attached && !c.fill_started && c.awaiting_air.is_some());
         let stall = stall_speed(m.solver.atol);
         // The dense outputs of the last three steps, newest last.
         let mut steps: [Option<S::Dense>; 3] = [None, None, None];
@@ -1019,11 +1036,20 @@ impl<'a> Sim<'a> {
                 };
                 consider(g0, y_new[1] - hk, &|t| dense.component(t, 1) - hk, Stop::Knot, hk);
             }
+            let va = |y: &[f64; 4]| {
+                let (w, _) = if env.calm { (0.0, 0.0) } else { env.wind.at(y[1]) };
+                ((y[2] - w).powi(2) + y[3] * y[3]).sqrt()
+            };
+            if awaiting_air {
+                consider(
+                    va(&y_old) - AIRFLOW_START,
+                    va(&y_new) - AIRFLOW_START,
+                    &|t| va(&dense.at(t)) - AIRFLOW_START,
+                    Stop::Airflow,
+                    f64::NAN,
+                );
+            }
             if retro {
-                let va = |y: &[f64; 4]| {
-                    let (w, _) = if env.calm { (0.0, 0.0) } else { env.wind.at(y[1]) };
-                    ((y[2] - w).powi(2) + y[3] * y[3]).sqrt()
-                };
                 consider(
                     va(&y_old) - stall,
                     va(&y_new) - stall,
@@ -1039,33 +1065,48 @@ impl<'a> Sim<'a> {
                     // step gives the state there (restarting from the interpolant would
                     // carry its larger error into the rest of the flight). The interpolant's
                     // error leaves the redone height off the level by up to its own error
-                    // (mm at loose tolerances): Newton steps on t (dh/dt = vh), each redoing
-                    // the step, bring it within 1 nm.
+                    // (µm to mm at loose tolerances): Newton steps on t (dh/dt = vh), each a
+                    // second-order Taylor step of the state over the tiny correction Δt,
+                    // bring it within 1 nm.
                     let mut tr = tr0;
-                    let mut yr = y_old;
-                    for attempt in 0..8 {
-                        ode.rewind(t_old, y_old, f_old);
-                        let mut redone = false;
-                        for _ in 0..1000 {
-                            if ode.point().0 >= tr {
-                                break;
-                            }
-                            ode.step_marked(tr, &mut |t, y: &[f64; 4], dy: &mut [f64; 4], e| {
-                                rhs_marked(cfg, env, t, y, dy, aux, e)
-                            })?;
-                            redone = true;
-                        }
-                        yr = ode.point().1;
-                        if !redone {
-                            let mut dy = [0.0; 4];
-                            rhs(cfg, env, tr, &yr, &mut dy, aux);
-                        }
-                        let g = yr[1] - level;
-                        let t_try = tr - g / yr[3];
-                        if g.abs() <= 1e-9 || attempt == 7 || !(t_try > t_old && t_try <= t_next) {
+                    ode.rewind(t_old, y_old, f_old);
+                    let mut redone = false;
+                    for _ in 0..1000 {
+                        if ode.point().0 >= tr {
                             break;
                         }
-                        tr = t_try;
+                        ode.step_marked(tr, &mut |t, y: &[f64; 4], dy: &mut [f64; 4], e| {
+                            rhs_marked(cfg, env, t, y, dy, aux, e)
+                        })?;
+                        redone = true;
+                    }
+                    let mut yr = ode.point().1;
+                    let mut polished = false;
+                    if level.is_finite() {
+                        for _ in 0..4 {
+                            let g = yr[1] - level;
+                            if g.abs() <= 1e-9 || yr[3] == 0.0 {
+                                break;
+                            }
+                            let dt = -g / yr[3];
+                            if !(dt.abs() <= 1e-2 && tr + dt > t_old && tr + dt <= t_next) {
+                                break;
+                            }
+                            let mut f = [0.0; 4];
+                            rhs_light(cfg, env, tr, &yr, &mut f, aux);
+                            yr = [
+                                yr[0] + dt * f[0] + 0.5 * dt * dt * f[2],
+                                yr[1] + dt * f[1] + 0.5 * dt * dt * f[3],
+                                yr[2] + dt * f[2],
+                                yr[3] + dt * f[3],
+                            ];
+                            tr += dt;
+                            polished = true;
+                        }
+                    }
+                    if !redone || polished {
+                        let mut dy = [0.0; 4];
+                        rhs(cfg, env, tr, &yr, &mut dy, aux);
                     }
                     (tr, yr, Some(why))
                 }
@@ -1356,6 +1397,23 @@ impl<'a> Sim<'a> {
                 ));
             }
         }
+        for (c, p) in self.chutes.iter().zip(&m.parachutes) {
+            if let Some((t0, v)) = c.awaiting_air {
+                notes.push(match (c.fill_started, c.fill_start) {
+                    (true, Some(ts)) => format!(
+                        "{}: line stretch at t = {t0:.4} s came at an air speed of {v:.3} m/s: \
+                         filling (t_f = C√S/V0) started when the air speed reached \
+                         {AIRFLOW_START} m/s, at t = {ts:.4} s",
+                        p.name
+                    ),
+                    _ => format!(
+                        "{}: line stretch at t = {t0:.4} s came at an air speed of {v:.3} m/s; \
+                         it never reached {AIRFLOW_START} m/s, so the canopy never filled",
+                        p.name
+                    ),
+                });
+            }
+        }
         for &(t0, t1) in &self.hovers {
             notes.push(format!(
                 "the air speed reached 0 at t = {t0:.4} s under a backward thrust stronger than the \
@@ -1414,6 +1472,11 @@ impl<'a> Sim<'a> {
         }
     }
 }
+
+/// The air speed a canopy needs to start filling (m/s). Below it the time law's
+/// `t_f = C√S/V0` is unbounded (a release from rest with an immediate deploy): line stretch
+/// then waits for this air speed, located by root finding.
+pub const AIRFLOW_START: f64 = 1.0;
 
 /// A backward thrust stronger than the weight: `Σ F cos δ < −m g`, so that at small `Va` the
 /// air speed decreases whatever the direction `û` (a∥ < 0) and reaches 0 in finite time.

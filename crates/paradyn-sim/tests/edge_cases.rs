@@ -101,3 +101,24 @@ fn a_backward_impulse_that_stops_the_store_finishes_in_a_normal_step_count() {
         assert!(e.contains(&format!("{stopped:.3}")), "{e}");
     }
 }
+
+#[test]
+fn a_release_from_rest_with_an_immediate_deploy_lands() {
+    // Item 17: V0 = 0 made t_f = C√S/V0 unbounded (exit 1). Filling now waits for an air
+    // speed of 1 m/s: from rest, nearly in vacuum at that speed (store drag ≈ 0.005 N
+    // against 726 N of weight), v = g t, so it starts at t = 1/g.
+    let mut v = sirac();
+    v["release"]["velocity"] = json!("0 m/s");
+    let s = fly_summary(&Model::from_value(&v).unwrap()).unwrap();
+    let pilot = &s.parachutes[0];
+    let t = pilot.fill_start_time.unwrap();
+    let g = paradyn_sim::model::G;
+    assert!((t - 1.0 / g).abs() < 1e-5 / g, "fill start {t} vs {}", 1.0 / g);
+    assert!((pilot.fill_start_velocity.unwrap() - 1.0).abs() < 1e-6);
+    assert!(
+        s.notes.iter().any(|n| n.starts_with("pilot: line stretch")),
+        "{:?}",
+        s.notes
+    );
+    assert!(s.impact.time > 0.0 && s.impact.velocity.is_finite());
+}

@@ -50,7 +50,7 @@ impl Rng {
 
 /// A SIRAC-like drop (pilot, timer with release and charge, rocket-extracted drag chute)
 /// with every value drawn around the paper's (the reproducer's generator, in the open).
-pub fn sirac_like(r: &mut Rng) -> Value {
+fn sirac_like(r: &mut Rng) -> Value {
     let chute = |r: &mut Rng, name: &str, area: (f64, f64), c: (f64, f64)| {
         json!({"name": name, "mass": format!("{} kg", r.range(0.01, 0.15) * r.range(area.0, area.1).sqrt()),
                "area": format!("{} m2", r.range(area.0, area.1)), "cd": r.range(0.45, 0.8),
