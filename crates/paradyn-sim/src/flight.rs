@@ -1274,9 +1274,9 @@ impl<'a> Sim<'a> {
             },
             lo,
             hi,
-            // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-5
-            // of the interval leaves ~1e-10 relative.
-            1e-5 * (hi - lo),
+            // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-4
+            // of the interval leaves ~1e-8 relative.
+            1e-4 * (hi - lo),
             100,
         );
         if q == 0 {
@@ -1310,7 +1310,8 @@ impl<'a> Sim<'a> {
         // The piece's own ends are evaluated by the caller, from the exact states there (the
         // interpolant's state at a root may sit on the other side of a wind-table knot).
         let j = |t: f64| jerk_at(cfg, env, t, &state_at(steps, t), t_piece, hi, scratch);
-        let best = ode::maximize(j, lo, hi, 1e-5 * (hi - lo), 100);
+        // 1e-3 of the window: the value is off by ~1e-6 relative (quadratic near a maximum).
+        let best = ode::maximize(j, lo, hi, 1e-3 * (hi - lo), 60);
         if best.1 > self.peak_jerk.value {
             self.peak_jerk = Peak {
                 value: best.1,
