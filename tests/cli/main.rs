@@ -1,6 +1,7 @@
 //! CLI tests: one integration binary driving the real `paradyn` executable.
 //! Each subcommand has its own module; `common` holds the `TestCommand` helper.
 mod batch;
+mod checkpoint;
 mod common;
 mod design;
 mod fit;

@@ -30,6 +30,7 @@ fn bench(c: &mut Criterion) {
     let hooks = Hooks {
         progress: &progress,
         done: &done,
+        checkpoints: None,
     };
     let mut g = c.benchmark_group("monte_carlo");
     g.sample_size(10);

@@ -74,21 +74,13 @@ pub(crate) fn outcome_columns(chutes: &[String]) -> Vec<String> {
 }
 
 /// The cells of [`outcome_columns`] for a flight that was flown.
-pub(crate) fn outcome_cells(s: &paradyn_sim::Summary, feasible: bool) -> Vec<crate::table::Cell> {
+pub(crate) fn outcome_cells(f: &Flown) -> Vec<crate::table::Cell> {
     use crate::table::Cell;
     let mut row: Vec<Cell> = vec!["ok".into()];
-    row.extend(
-        [
-            s.impact.velocity,
-            s.impact.descent_rate,
-            s.impact.time,
-            s.impact.range,
-        ]
-        .map(Cell::from),
-    );
-    row.extend(s.parachutes.iter().map(|p| Cell::from(p.peak_load)));
-    row.push(s.peak_load_factor.into());
-    row.push((if feasible { "yes" } else { "no" }).into());
+    row.extend([f.impact_velocity, f.descent_rate, f.time_of_flight, f.range].map(Cell::from));
+    row.extend(f.peak_loads.iter().map(|p| Cell::from(*p)));
+    row.push(f.peak_load_factor.into());
+    row.push((if f.feasible { "yes" } else { "no" }).into());
     row
 }
 
@@ -100,6 +92,186 @@ pub(crate) fn failed_cells(chutes: usize) -> Vec<crate::table::Cell> {
         crate::table::Cell::Empty,
     );
     row
+}
+
+/// What the sweep and Monte-Carlo tables and figures use of one flown flight: the summary's
+/// outcome numbers and the constraint evaluation. Serialisable, so that chunks of a study
+/// can be checkpointed and merged (with serde_json's `float_roundtrip`, every number reads
+/// back bit for bit).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Flown {
+    pub impact_velocity: f64,
+    pub descent_rate: f64,
+    pub time_of_flight: f64,
+    pub range: f64,
+    pub horizontal_velocity: f64,
+    /// Per parachute, in the model's order.
+    pub peak_loads: Vec<Option<f64>>,
+    pub peak_load_factor: f64,
+    pub feasible: bool,
+    /// Every constraint row of the evaluation: (name, satisfied).
+    pub constraints: Vec<(String, bool)>,
+}
+
+impl Flown {
+    pub fn new(s: &paradyn_sim::Summary, e: &paradyn_design::Evaluation) -> Self {
+        Self {
+            impact_velocity: s.impact.velocity,
+            descent_rate: s.impact.descent_rate,
+            time_of_flight: s.impact.time,
+            range: s.impact.range,
+            horizontal_velocity: s.impact.horizontal_velocity,
+            peak_loads: s.parachutes.iter().map(|p| p.peak_load).collect(),
+            peak_load_factor: s.peak_load_factor,
+            feasible: e.feasible,
+            constraints: e.values.iter().map(|v| (v.name.clone(), v.satisfied)).collect(),
+        }
+    }
+
+    /// Names of the violated constraints.
+    pub fn violated(&self) -> Vec<&str> {
+        self.constraints
+            .iter()
+            .filter(|(_, ok)| !ok)
+            .map(|(n, _)| n.as_str())
+            .collect()
+    }
+}
+
+/// Flights per checkpointed chunk of a sweep or Monte Carlo.
+pub const CHUNK: u64 = 1000;
+
+/// Where a long study keeps its finished chunks (the binary stores them in the output
+/// directory; this crate opens no file). Keys are short file-name-safe strings.
+pub trait Checkpoints: Sync {
+    /// The text stored for `study` under `key`, if any.
+    fn load(&self, study: &str, key: &str) -> Option<String>;
+    /// Store `text` for `study` under `key` atomically (a failure is the store's to report).
+    fn store(&self, study: &str, key: &str, text: &str);
+}
+
+/// A contiguous range `start..end` of a study's items (samples, grid points), with the digest
+/// of the study it belongs to: the unit of checkpointing and of distributed shards.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Chunk<T> {
+    pub format_version: u32,
+    /// The study's [`digest`]: a chunk of another study, batch or tool version is not used.
+    pub digest: String,
+    pub start: u64,
+    pub end: u64,
+    pub items: Vec<T>,
+}
+
+impl<T> Chunk<T> {
+    /// Whether this chunk is `start..end` of the study with `digest`, complete.
+    pub fn is(&self, digest: &str, start: u64, end: u64) -> bool {
+        self.format_version == FORMAT_VERSION
+            && self.digest == digest
+            && self.start == start
+            && self.end == end
+            && self.items.len() as u64 == end - start
+    }
+}
+
+/// Put parts of `0..n` in order and check they cover it exactly once, all of one study.
+pub fn tile<T>(mut parts: Vec<Chunk<T>>, n: u64) -> crate::Result<(String, Vec<T>)> {
+    parts.sort_by_key(|p| p.start);
+    let digest = match parts.first() {
+        Some(p) => p.digest.clone(),
+        None => return Err(crate::Error::invalid("parts", "no parts to merge")),
+    };
+    let mut next = 0;
+    let mut items = Vec::with_capacity(n as usize);
+    for p in parts {
+        if p.digest != digest {
+            return Err(crate::Error::invalid(
+                "parts",
+                format!(
+                    "part {}..{} belongs to another study (digest {}, the first part's is {digest})",
+                    p.start, p.end, p.digest
+                ),
+            ));
+        }
+        if p.format_version != FORMAT_VERSION || p.items.len() as u64 != p.end.saturating_sub(p.start) {
+            return Err(crate::Error::invalid(
+                "parts",
+                format!("part {}..{} is incomplete or of another format", p.start, p.end),
+            ));
+        }
+        if p.start != next {
+            return Err(crate::Error::invalid(
+                "parts",
+                if p.start < next {
+                    format!("part {}..{} overlaps samples before {next}", p.start, p.end)
+                } else {
+                    format!("samples {next}..{} are missing", p.start)
+                },
+            ));
+        }
+        next = p.end;
+        items.extend(p.items);
+    }
+    if next != n {
+        return Err(crate::Error::invalid(
+            "parts",
+            format!("samples {next}..{n} are missing"),
+        ));
+    }
+    Ok((digest, items))
+}
+
+/// Items `0..n` of a study, chunk by chunk: a chunk stored under `tag` in `hooks.checkpoints`
+/// for this study's `digest` is read back, any other is computed (`f` on every index, in
+/// parallel) and stored. The result does not depend on which chunks were stored.
+/// `work` is the progress reported per item of a reused chunk (`f` reports its own).
+pub(crate) fn chunked<T, F>(
+    study: &str,
+    digest: &str,
+    tag: &str,
+    n: u64,
+    work: u64,
+    hooks: &Hooks<'_>,
+    f: F,
+) -> Vec<T>
+where
+    T: Serialize + serde::de::DeserializeOwned + Send,
+    F: Fn(u64) -> T + Sync,
+{
+    let mut out = Vec::with_capacity(n as usize);
+    let mut a = 0;
+    while a < n {
+        let b = (a + CHUNK).min(n);
+        let key = format!("{tag}-{a:010}-{b:010}");
+        let stored = hooks
+            .checkpoints
+            .and_then(|c| c.load(study, &key))
+            .and_then(|text| serde_json::from_str::<Chunk<T>>(&text).ok())
+            .filter(|c| c.is(digest, a, b));
+        match stored {
+            Some(c) => {
+                (hooks.progress)(work * (b - a));
+                out.extend(c.items);
+            }
+            None => {
+                let items: Vec<T> = (a..b).into_par_iter().map(&f).collect();
+                let chunk = Chunk {
+                    format_version: FORMAT_VERSION,
+                    digest: digest.to_string(),
+                    start: a,
+                    end: b,
+                    items,
+                };
+                if let Some(c) = hooks.checkpoints {
+                    if let Ok(text) = serde_json::to_string(&chunk) {
+                        c.store(study, &key, &text);
+                    }
+                }
+                out.extend(chunk.items);
+            }
+        }
+        a = b;
+    }
+    out
 }
 
 /// What a study function returns before the bookkeeping.
@@ -119,6 +291,8 @@ pub struct Hooks<'a> {
     pub progress: &'a (dyn Fn(u64) + Sync),
     /// A study finished (not called for reused ones).
     pub done: &'a (dyn Fn(&StudyResult) + Sync),
+    /// Where sweeps and Monte Carlos checkpoint their chunks (`None`: nowhere).
+    pub checkpoints: Option<&'a dyn Checkpoints>,
 }
 
 /// 64-bit FNV-1a, as hex: a stable digest for `--resume` (not a security hash).
@@ -183,8 +357,8 @@ fn run_study(batch: &Batch, st: &Study, digest: String, hooks: &Hooks<'_>) -> St
     let t0 = Instant::now();
     let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &st.kind {
         Kind::Flight(f) => flight::run(batch, st, f, hooks),
-        Kind::Sweep(s) => sweep::run(batch, st, s, hooks),
-        Kind::MonteCarlo(m) => monte_carlo::run(batch, st, m, hooks),
+        Kind::Sweep(s) => sweep::run(st, s, &digest, hooks),
+        Kind::MonteCarlo(m) => monte_carlo::run(st, m, &digest, hooks),
         Kind::Design { kind, options } => design::run(batch, st, kind, options, hooks),
     }));
     let out = match out {

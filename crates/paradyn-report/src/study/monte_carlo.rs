@@ -23,17 +23,18 @@
 //! fraction breaking a limit with its Wilson interval.
 use paradyn_design::{evaluate, Constraints};
 use paradyn_sim::model::Param;
-use paradyn_sim::{fly_summary, Model, Summary};
+use paradyn_sim::{fly_summary, Model};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::{Hooks, Output, MAX_FAILURE_EXAMPLES};
+use super::{Chunk, Flown, Hooks, Output, MAX_FAILURE_EXAMPLES};
 use crate::error::Result;
 use crate::figure::{Figure, Rule, Series, Style};
-use crate::spec::{Batch, Distribution, MinHeightSpec, MonteCarloSpec, Study};
+use crate::spec::{Distribution, MinHeightSpec, MonteCarloSpec, Study};
 use crate::stats;
 use crate::table::{Cell, Table};
 
@@ -104,12 +105,18 @@ pub fn sample_model(
     }
 }
 
-struct Sample {
-    values: Vec<f64>,
-    flight: std::result::Result<(Summary, paradyn_design::Evaluation), String>,
+/// One sample flown: the drawn values, the flight (or why it failed) and, when the study asks
+/// for it, the sample's own minimum firing height. Serialisable: the items of a [`Part`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    pub values: Vec<f64>,
+    pub flight: std::result::Result<Flown, String>,
     /// The sample's own minimum firing height: Some(Ok(h)), Some(Err) when none in range or failed.
-    min_height: Option<std::result::Result<f64, String>>,
+    pub min_height: Option<std::result::Result<f64, String>>,
 }
+
+/// Samples `start..end` of a Monte Carlo, identical to those samples of the whole run.
+pub type Part = Chunk<Sample>;
 
 /// Feasible at release height `h`: the flight succeeds and meets every limit.
 fn feasible_at(m: &Model, c: &Constraints, h: f64) -> bool {
@@ -177,46 +184,129 @@ pub fn sample_min_height(
 /// Half width of the first bracket around the nominal minimum height (m).
 const GUESS_HALF_WIDTH: f64 = 25.0;
 
-pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>) -> Result<Output> {
-    let limits = &st.limits;
-    let nominal_mh = spec
-        .min_height
+/// The nominal model's own minimum firing height (the first guess of every sample's search),
+/// when the study asks for minimum heights.
+pub fn nominal_min_height(st: &Study, spec: &MonteCarloSpec) -> Option<std::result::Result<f64, String>> {
+    spec.min_height
         .as_ref()
-        .map(|mh| sample_min_height(&st.model, limits, mh, None));
-    let guess = nominal_mh.as_ref().and_then(|r| r.as_ref().ok().copied());
-    let samples: Vec<Sample> = (0..spec.samples as u64)
-        .into_par_iter()
-        .map(|i| {
-            let (values, model) = sample_model(&st.model, spec, i);
-            let flight = model.as_ref().map_err(|e| e.clone()).and_then(|m| {
-                fly_summary(m)
-                    .map(|s| {
-                        let e = evaluate(m, &s, limits);
-                        (s, e)
-                    })
-                    .map_err(|e| e.to_string())
-            });
-            (hooks.progress)(1);
-            let min_height = spec.min_height.as_ref().map(|mh| {
-                let r = match &model {
-                    Ok(m) => sample_min_height(m, limits, mh, guess),
-                    Err(e) => Err(e.clone()),
-                };
-                (hooks.progress)(1);
-                r
-            });
-            Sample {
-                values,
-                flight,
-                min_height,
-            }
-        })
-        .collect();
+        .map(|mh| sample_min_height(&st.model, &st.limits, mh, None))
+}
 
+/// Fly sample `i` (and search its minimum height); `progress` is told of each unit of work.
+pub fn fly_sample(
+    st: &Study,
+    spec: &MonteCarloSpec,
+    guess: Option<f64>,
+    i: u64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Sample {
+    let limits = &st.limits;
+    let (values, model) = sample_model(&st.model, spec, i);
+    let flight = model.as_ref().map_err(|e| e.clone()).and_then(|m| {
+        fly_summary(m)
+            .map(|s| Flown::new(&s, &evaluate(m, &s, limits)))
+            .map_err(|e| e.to_string())
+    });
+    progress(1);
+    let min_height = spec.min_height.as_ref().map(|mh| {
+        let r = match &model {
+            Ok(m) => sample_min_height(m, limits, mh, guess),
+            Err(e) => Err(e.clone()),
+        };
+        progress(1);
+        r
+    });
+    Sample {
+        values,
+        flight,
+        min_height,
+    }
+}
+
+/// Fly samples `range` of the study (in parallel on the current rayon pool): a part that
+/// [`merge`] combines with the others. `digest` identifies the study (see [`super::digest`]).
+pub fn run_range(
+    st: &Study,
+    spec: &MonteCarloSpec,
+    digest: &str,
+    range: std::ops::Range<u64>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Part> {
+    let n = spec.samples as u64;
+    if range.start > range.end || range.end > n {
+        return Err(crate::Error::invalid(
+            "sample_range",
+            format!(
+                "{}..{} is not a range of the study's {n} samples (0 ≤ a ≤ b ≤ {n})",
+                range.start, range.end
+            ),
+        ));
+    }
+    let guess = nominal_min_height(st, spec).and_then(|r| r.ok());
+    let items = range
+        .clone()
+        .into_par_iter()
+        .map(|i| fly_sample(st, spec, guess, i, progress))
+        .collect();
+    Ok(Part {
+        format_version: super::FORMAT_VERSION,
+        digest: digest.to_string(),
+        start: range.start,
+        end: range.end,
+        items,
+    })
+}
+
+/// The statistics of the whole study from parts that cover its samples exactly once (in any
+/// order): identical to [`run`]. Minimum-height studies fly every sample once more at the
+/// bound (the verification), checkpointed like the samples.
+pub fn merge(
+    st: &Study,
+    spec: &MonteCarloSpec,
+    digest: &str,
+    parts: Vec<Part>,
+    hooks: &Hooks<'_>,
+) -> Result<Output> {
+    let (d, samples) = super::tile(parts, spec.samples as u64)?;
+    if d != digest {
+        return Err(crate::Error::invalid(
+            "parts",
+            format!("the parts belong to another study (digest {d}, this study's is {digest})"),
+        ));
+    }
+    statistics(st, spec, digest, nominal_min_height(st, spec), samples, hooks)
+}
+
+/// Run the study in checkpointed chunks of [`super::CHUNK`] samples (see [`super::chunked`]),
+/// then its statistics.
+pub fn run(st: &Study, spec: &MonteCarloSpec, digest: &str, hooks: &Hooks<'_>) -> Result<Output> {
+    let nominal_mh = nominal_min_height(st, spec);
+    let guess = nominal_mh.as_ref().and_then(|r| r.as_ref().ok().copied());
+    let work = if spec.min_height.is_some() { 2 } else { 1 };
+    let samples = super::chunked(
+        &st.name,
+        digest,
+        "samples",
+        spec.samples as u64,
+        work,
+        hooks,
+        |i| fly_sample(st, spec, guess, i, hooks.progress),
+    );
+    statistics(st, spec, digest, nominal_mh, samples, hooks)
+}
+
+fn statistics(
+    st: &Study,
+    spec: &MonteCarloSpec,
+    digest: &str,
+    nominal_mh: Option<std::result::Result<f64, String>>,
+    samples: Vec<Sample>,
+    hooks: &Hooks<'_>,
+) -> Result<Output> {
+    let limits = &st.limits;
     let n = &st.name;
     let chutes: Vec<String> = st.model.parachutes.iter().map(|p| p.name.clone()).collect();
-    let ok: Vec<&(Summary, paradyn_design::Evaluation)> =
-        samples.iter().filter_map(|s| s.flight.as_ref().ok()).collect();
+    let ok: Vec<&Flown> = samples.iter().filter_map(|s| s.flight.as_ref().ok()).collect();
     let failed = samples.len() - ok.len();
     let failure_examples: Vec<String> = samples
         .iter()
@@ -278,37 +368,33 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
         (
             "impact velocity |v|".into(),
             "m/s",
-            ok.iter().map(|(s, _)| s.impact.velocity).collect(),
+            ok.iter().map(|s| s.impact_velocity).collect(),
         ),
         (
             "rate of descent".into(),
             "m/s",
-            ok.iter().map(|(s, _)| s.impact.descent_rate).collect(),
+            ok.iter().map(|s| s.descent_rate).collect(),
         ),
         (
             "time of flight".into(),
             "s",
-            ok.iter().map(|(s, _)| s.impact.time).collect(),
+            ok.iter().map(|s| s.time_of_flight).collect(),
         ),
-        (
-            "range".into(),
-            "m",
-            ok.iter().map(|(s, _)| s.impact.range).collect(),
-        ),
+        ("range".into(), "m", ok.iter().map(|s| s.range).collect()),
     ];
     for (i, c) in chutes.iter().enumerate() {
         metrics.push((
             format!("peak opening load {c}"),
             "N",
             ok.iter()
-                .filter_map(|(s, _)| s.parachutes.get(i).and_then(|p| p.peak_load))
+                .filter_map(|s| s.peak_loads.get(i).copied().flatten())
                 .collect(),
         ));
     }
     metrics.push((
         "peak load factor".into(),
         "g",
-        ok.iter().map(|(s, _)| s.peak_load_factor).collect(),
+        ok.iter().map(|s| s.peak_load_factor).collect(),
     ));
     let mut pct_json = serde_json::Map::new();
     for (name, unit, v) in &metrics {
@@ -331,7 +417,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
     // Probability of breaking each constraint.
     let names: Vec<String> = ok
         .first()
-        .map(|(_, e)| e.values.iter().map(|v| v.name.clone()).collect())
+        .map(|s| s.constraints.iter().map(|(n, _)| n.clone()).collect())
         .unwrap_or_default();
     let mut tc = Table::new(
         format!("{n}-constraints"),
@@ -371,11 +457,11 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
     for (j, name) in names.iter().enumerate() {
         let k = ok
             .iter()
-            .filter(|(_, e)| e.values.get(j).is_some_and(|v| !v.satisfied))
+            .filter(|s| s.constraints.get(j).is_some_and(|(_, ok)| !ok))
             .count();
         rows_for(name, k);
     }
-    let any = ok.iter().filter(|(_, e)| !e.feasible).count();
+    let any = ok.iter().filter(|s| !s.feasible).count();
     rows_for("any limit", any);
     tc.note = Some(format!(
         "{failed} of {} samples failed (model rejected the drawn values or the flight failed); they are not in these counts.",
@@ -384,8 +470,8 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
     out.tables.push(tc);
 
     // Landing scatter in (range, impact velocity) with kσ ellipses.
-    let xs: Vec<f64> = ok.iter().map(|(s, _)| s.impact.range).collect();
-    let ys: Vec<f64> = ok.iter().map(|(s, _)| s.impact.velocity).collect();
+    let xs: Vec<f64> = ok.iter().map(|s| s.range).collect();
+    let ys: Vec<f64> = ok.iter().map(|s| s.impact_velocity).collect();
     let cov = stats::covariance(&xs, &ys);
     let mut te = Table::new(
         format!("{n}-ellipses"),
@@ -479,7 +565,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
     for (i, c) in chutes.iter().enumerate() {
         let loads: Vec<f64> = ok
             .iter()
-            .filter_map(|(s, _)| s.parachutes.get(i).and_then(|p| p.peak_load))
+            .filter_map(|s| s.peak_loads.get(i).copied().flatten())
             .map(|l| l / 1000.0)
             .collect();
         if loads.is_empty() {
@@ -520,23 +606,23 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
         let bound = rank.map(|r| sorted[r - 1]);
         // Verification: every sample flown at the bound.
         let verify = bound.filter(|b| b.is_finite()).map(|b| {
-            let broken: usize = (0..spec.samples as u64)
-                .into_par_iter()
-                .map(|i| {
-                    let (_, m) = sample_model(&st.model, spec, i);
-                    let bad = match m {
-                        Ok(mut m) => match m.set(Param::ReleaseAltitude, b) {
-                            Ok(()) => match fly_summary(&m) {
-                                Ok(s) => !evaluate(&m, &s, limits).feasible,
-                                Err(_) => true,
-                            },
+            let tag = format!("verify-{:016x}", b.to_bits());
+            let broken: usize = super::chunked(&st.name, digest, &tag, spec.samples as u64, 0, hooks, |i| {
+                let (_, m) = sample_model(&st.model, spec, i);
+                match m {
+                    Ok(mut m) => match m.set(Param::ReleaseAltitude, b) {
+                        Ok(()) => match fly_summary(&m) {
+                            Ok(s) => !evaluate(&m, &s, limits).feasible,
                             Err(_) => true,
                         },
                         Err(_) => true,
-                    };
-                    usize::from(bad)
-                })
-                .sum();
+                    },
+                    Err(_) => true,
+                }
+            })
+            .into_iter()
+            .filter(|bad| *bad)
+            .count();
             (b, broken)
         });
         let mut tm = Table::new(
@@ -734,8 +820,8 @@ pub fn run(_batch: &Batch, st: &Study, spec: &MonteCarloSpec, hooks: &Hooks<'_>)
         row.extend(s.values.iter().map(|v| Cell::from(*v)));
         let mut err = Cell::Empty;
         match &s.flight {
-            Ok((f, e)) => {
-                row.extend(super::outcome_cells(f, e.feasible));
+            Ok(f) => {
+                row.extend(super::outcome_cells(f));
             }
             Err(e) => {
                 row.extend(super::failed_cells(chutes.len()));

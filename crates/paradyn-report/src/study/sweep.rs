@@ -2,13 +2,13 @@
 //! flight per point — impact velocity, time of flight, range and peak loads against the first
 //! path (the paper's Figures 4 and 5), one curve per combination of the other paths.
 use paradyn_sim::fly_summary;
-use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::{Hooks, Output, MAX_FAILURE_EXAMPLES};
+use super::{Flown, Hooks, Output, MAX_FAILURE_EXAMPLES};
 use crate::error::Result;
 use crate::figure::{Figure, Rule, Series, Style};
-use crate::spec::{Batch, Study, SweepSpec};
+use crate::spec::{Study, SweepSpec};
 use crate::table::{fmt_num, Cell, Table};
 
 /// Most curves per sweep figure; further combinations of the other paths are left out (said
@@ -16,47 +16,57 @@ use crate::table::{fmt_num, Cell, Table};
 const MAX_CURVES: usize = 8;
 
 /// Named values of one metric of a flight (one per curve).
-type Metric<'a> = dyn Fn(&paradyn_sim::Summary) -> Vec<(String, Option<f64>)> + 'a;
+type Metric<'a> = dyn Fn(&Flown) -> Vec<(String, Option<f64>)> + 'a;
 
-struct Point {
-    values: Vec<f64>,
-    outcome: std::result::Result<(paradyn_sim::Summary, paradyn_design::Evaluation), String>,
+/// One grid point flown: its values and the flight (or why it failed). Serialisable for the
+/// checkpointed chunks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    pub values: Vec<f64>,
+    pub outcome: std::result::Result<Flown, String>,
 }
 
-pub fn run(_batch: &Batch, st: &Study, spec: &SweepSpec, hooks: &Hooks<'_>) -> Result<Output> {
+/// Fly grid point `k` (row-major, the last path varying fastest).
+pub fn fly_point(st: &Study, spec: &SweepSpec, k: u64) -> Point {
+    let axes = &spec.axes;
+    let mut rem = k as usize;
+    let mut values = vec![0.0; axes.len()];
+    for (j, a) in axes.iter().enumerate().rev() {
+        values[j] = a.values[rem % a.values.len()];
+        rem /= a.values.len();
+    }
+    let mut m = st.model.clone();
+    let mut outcome = Ok(());
+    for (a, v) in axes.iter().zip(&values) {
+        if let Err(e) = m.set(a.param, *v) {
+            outcome = Err(format!("{} = {v}: {e}", a.path));
+            break;
+        }
+    }
+    let outcome = outcome.and_then(|_| {
+        fly_summary(&m)
+            .map(|s| Flown::new(&s, &paradyn_design::evaluate(&m, &s, &st.limits)))
+            .map_err(|e| e.to_string())
+    });
+    Point { values, outcome }
+}
+
+/// Run the sweep in checkpointed chunks of [`super::CHUNK`] points (see [`super::chunked`]).
+pub fn run(st: &Study, spec: &SweepSpec, digest: &str, hooks: &Hooks<'_>) -> Result<Output> {
     let axes = &spec.axes;
     let total: usize = axes.iter().map(|a| a.values.len()).product();
-    // Index → grid values, the last path varying fastest.
-    let points: Vec<Point> = (0..total)
-        .into_par_iter()
-        .map(|k| {
-            let mut rem = k;
-            let mut values = vec![0.0; axes.len()];
-            for (j, a) in axes.iter().enumerate().rev() {
-                values[j] = a.values[rem % a.values.len()];
-                rem /= a.values.len();
-            }
-            let mut m = st.model.clone();
-            let mut outcome = Ok(());
-            for (a, v) in axes.iter().zip(&values) {
-                if let Err(e) = m.set(a.param, *v) {
-                    outcome = Err(format!("{} = {v}: {e}", a.path));
-                    break;
-                }
-            }
-            let outcome = outcome.and_then(|_| {
-                fly_summary(&m)
-                    .map(|s| {
-                        let e = paradyn_design::evaluate(&m, &s, &st.limits);
-                        (s, e)
-                    })
-                    .map_err(|e| e.to_string())
-            });
-            (hooks.progress)(1);
-            Point { values, outcome }
-        })
-        .collect();
+    let points = super::chunked(&st.name, digest, "points", total as u64, 1, hooks, |k| {
+        let p = fly_point(st, spec, k);
+        (hooks.progress)(1);
+        p
+    });
+    merge(st, spec, &points)
+}
 
+/// The sweep's tables and figures from its points, in grid order.
+pub fn merge(st: &Study, spec: &SweepSpec, points: &[Point]) -> Result<Output> {
+    let axes = &spec.axes;
+    let total = points.len();
     let chutes: Vec<String> = st.model.parachutes.iter().map(|p| p.name.clone()).collect();
     let n = &st.name;
     let mut cols: Vec<String> = axes
@@ -88,15 +98,15 @@ pub fn run(_batch: &Batch, st: &Study, spec: &SweepSpec, hooks: &Hooks<'_>) -> R
     let mut failed = 0;
     let mut examples = Vec::new();
     let mut feasible_count = 0;
-    for p in &points {
+    for p in points {
         let mut row: Vec<Cell> = p.values.iter().map(|v| Cell::from(*v)).collect();
         match &p.outcome {
-            Ok((s, e)) => {
-                if e.feasible {
+            Ok(f) => {
+                if f.feasible {
                     feasible_count += 1;
                 }
-                row.extend(super::outcome_cells(s, e.feasible));
-                row.push(e.violated().join("; ").into());
+                row.extend(super::outcome_cells(f));
+                row.push(f.violated().join("; ").into());
                 row.push(Cell::Empty);
             }
             Err(msg) => {
@@ -126,7 +136,7 @@ pub fn run(_batch: &Batch, st: &Study, spec: &SweepSpec, hooks: &Hooks<'_>) -> R
     out.findings.push(format!(
         "{total} flights; {feasible_count} meet every limit; {failed} failed."
     ));
-    out.figures = figures(st, n, spec, &points, &chutes);
+    out.figures = figures(st, n, spec, points, &chutes);
     out.tables.push(t);
     Ok(out)
 }
@@ -176,7 +186,7 @@ fn figures(st: &Study, n: &str, spec: &SweepSpec, points: &[Point], chutes: &[St
             // Series names from the first successful point.
             let mut by_series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
             for p in pts {
-                if let Ok((s, _)) = &p.outcome {
+                if let Ok(s) = &p.outcome {
                     for (name, v) in f(s) {
                         let slot = match by_series.iter().position(|(n2, _)| *n2 == name) {
                             Some(i) => i,
@@ -233,11 +243,9 @@ fn figures(st: &Study, n: &str, spec: &SweepSpec, points: &[Point], chutes: &[St
         "Landing velocity (paper Fig. 4)",
         "velocity at touchdown (m/s)",
         &|s| {
-            let mut v = vec![("ground speed |v|".to_string(), Some(s.impact.velocity))];
-            if kind == paradyn_design::ImpactVelocityKind::Vertical
-                || s.impact.horizontal_velocity.abs() > 0.05
-            {
-                v.push(("rate of descent".to_string(), Some(s.impact.descent_rate)));
+            let mut v = vec![("ground speed |v|".to_string(), Some(s.impact_velocity))];
+            if kind == paradyn_design::ImpactVelocityKind::Vertical || s.horizontal_velocity.abs() > 0.05 {
+                v.push(("rate of descent".to_string(), Some(s.descent_rate)));
             }
             v
         },
@@ -247,14 +255,14 @@ fn figures(st: &Study, n: &str, spec: &SweepSpec, points: &[Point], chutes: &[St
         "time-of-flight",
         "Time of flight (paper Fig. 4)",
         "time of flight (s)",
-        &|s| vec![(String::new(), Some(s.impact.time))],
+        &|s| vec![(String::new(), Some(s.time_of_flight))],
         Vec::new(),
     );
     metric(
         "range",
         "Horizontal range (paper Fig. 5)",
         "horizontal range at touchdown (m)",
-        &|s| vec![(String::new(), Some(s.impact.range))],
+        &|s| vec![(String::new(), Some(s.range))],
         Vec::new(),
     );
     let load_rules: Vec<Rule> = st
@@ -277,7 +285,7 @@ fn figures(st: &Study, n: &str, spec: &SweepSpec, points: &[Point], chutes: &[St
                 .map(|(i, c)| {
                     (
                         c.clone(),
-                        s.parachutes.get(i).and_then(|p| p.peak_load).map(|l| l / 1000.0),
+                        s.peak_loads.get(i).copied().flatten().map(|l| l / 1000.0),
                     )
                 })
                 .collect()

@@ -52,6 +52,48 @@ fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     })
 }
 
+// --- Checkpoints of long studies (issue 8 item 14) -------------------------------------
+/// Chunks of the sweeps and Monte Carlos, in `OUT/studies/NAME.chunks/KEY.json`, each written
+/// to a temporary file, fsynced and renamed into place; removed once the study is stored.
+struct ChunkDir<'a> {
+    studies: &'a Path,
+    errors: &'a Mutex<Vec<String>>,
+}
+
+impl ChunkDir<'_> {
+    fn dir(&self, study: &str) -> PathBuf {
+        self.studies.join(format!("{study}.chunks"))
+    }
+}
+
+impl study::Checkpoints for ChunkDir<'_> {
+    fn load(&self, study: &str, key: &str) -> Option<String> {
+        fs::read_to_string(self.dir(study).join(format!("{key}.json"))).ok()
+    }
+
+    fn store(&self, study: &str, key: &str, text: &str) {
+        use std::io::Write;
+        let dir = self.dir(study);
+        let path = dir.join(format!("{key}.json"));
+        let tmp = dir.join(format!(".{key}.json.tmp-{}", std::process::id()));
+        let res = fs::create_dir_all(&dir)
+            .and_then(|_| {
+                let mut f = fs::File::create(&tmp)?;
+                f.write_all(text.as_bytes())?;
+                f.sync_all()
+            })
+            .and_then(|_| fs::rename(&tmp, &path))
+            .and_then(|_| fs::File::open(&dir)?.sync_all());
+        if let Err(e) = res {
+            let _ = fs::remove_file(&tmp);
+            if let Ok(mut w) = self.errors.lock() {
+                w.push(format!("cannot write checkpoint {}: {e}", path.display()));
+            }
+        }
+    }
+}
+// ---------------------------------------------------------------------------------------
+
 fn lib_err(file: &Path, e: paradyn_report::Error) -> CliError {
     if e.is_input() {
         CliError::input(format!("{}: {e}", file.display()))
@@ -145,16 +187,27 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
         let res = serde_json::to_vec(r)
             .map_err(|e| CliError::failed(e.to_string()))
             .and_then(|bytes| write_atomic(&studies_dir.join(format!("{}.json", r.name)), &bytes));
-        if let Err(e) = res {
-            if let Ok(mut w) = write_errors.lock() {
-                w.push(e.to_string());
+        match res {
+            // The study is stored: its checkpoints are no longer needed.
+            Ok(()) => {
+                let _ = fs::remove_dir_all(studies_dir.join(format!("{}.chunks", r.name)));
+            }
+            Err(e) => {
+                if let Ok(mut w) = write_errors.lock() {
+                    w.push(e.to_string());
+                }
             }
         }
         bar.set_message(format!("{} done", r.name));
     };
+    let chunks = ChunkDir {
+        studies: &studies_dir,
+        errors: &write_errors,
+    };
     let hooks = Hooks {
         progress: &progress,
         done: &done,
+        checkpoints: Some(&chunks),
     };
     let results = paradyn_report::with_jobs(c.jobs, || {
         paradyn_report::run_batch(&batch, &previous, version, &hooks)
