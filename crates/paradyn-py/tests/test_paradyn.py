@@ -197,28 +197,65 @@ def test_ctrl_c_interrupts_a_monte_carlo():
 
 
 def test_two_threads_fly_faster_than_serial():
+    """The flights run with the GIL released: two threads finish 2n flights sooner than one
+    thread does. Best of three timings of each (the machine may be shared)."""
     if (os.cpu_count() or 1) < 2:
         pytest.skip("one core")
     s = paradyn.load(SIRAC)
-    n = 150
+    n = 400
 
     def work():
         for _ in range(n):
             paradyn.simulate(s, trajectory=False)
 
+    def serial():
+        t0 = time.perf_counter()
+        work()
+        work()
+        return time.perf_counter() - t0
+
+    def threaded():
+        ts = [threading.Thread(target=work) for _ in range(2)]
+        t0 = time.perf_counter()
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+        return time.perf_counter() - t0
+
     work()  # warm
+    load = os.getloadavg()[0]
+    if load > (os.cpu_count() or 1) - 0.5:
+        pytest.skip(f"the machine is busy (load {load:.1f}): no free second core to measure on; "
+                    "test_long_calls_release_the_gil checks the release without timing")
+    t_serial = min(serial() for _ in range(3))
+    t_threaded = min(threaded() for _ in range(3))
+    assert t_threaded < 0.85 * t_serial, (t_threaded, t_serial)
+
+
+def test_long_calls_release_the_gil():
+    """While one thread is inside a long Rust call, Python code keeps running in another
+    (with the GIL held it could not run at all until the call returned)."""
+    done = threading.Event()
+    ticks_during = 0
+
+    def long_call():
+        # Three detached calls of 1000 flights (the GIL is taken only between them).
+        paradyn.monte_carlo(SIRAC, DISP, 3000, 1, sample_range=(0, 3000))
+        done.set()
+
+    t = threading.Thread(target=long_call)
     t0 = time.perf_counter()
-    work()
-    work()
-    serial = time.perf_counter() - t0
-    ts = [threading.Thread(target=work) for _ in range(2)]
-    t0 = time.perf_counter()
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join()
-    threaded = time.perf_counter() - t0
-    assert threaded < 0.85 * serial, (threaded, serial)
+    t.start()
+    time.sleep(0.02)  # let the call enter Rust
+    while not done.is_set():
+        ticks_during += 1
+        time.sleep(0.001)
+    t.join()
+    elapsed = time.perf_counter() - t0
+    assert elapsed > 0.1, "the call was too short to tell"
+    # About one tick per ms of the call; with the GIL held there would be at most one per chunk.
+    assert ticks_during > 20, (ticks_during, elapsed)
 
 
 # --- batch ----------------------------------------------------------------------------------
