@@ -196,6 +196,37 @@ fn open_run_dir(out: &Path, resume: bool, this: &Manifest) -> Result<RunDir> {
     Ok(RunDir { _lock: lock })
 }
 
+// --- Checkpoints of long studies (issue 8 item 14) -------------------------------------
+/// Chunks of the sweeps and Monte Carlos, in `OUT/studies/NAME.chunks/KEY.json`, each written
+/// by [`write_atomic`] (temporary file, fsync, rename, fsync of the directory); removed once
+/// the study is stored.
+struct ChunkDir<'a> {
+    studies: &'a Path,
+    errors: &'a Mutex<Vec<CliError>>,
+}
+
+impl ChunkDir<'_> {
+    fn dir(&self, study: &str) -> PathBuf {
+        self.studies.join(format!("{study}.chunks"))
+    }
+}
+
+impl study::Checkpoints for ChunkDir<'_> {
+    fn load(&self, study: &str, key: &str) -> Option<String> {
+        fs::read_to_string(self.dir(study).join(format!("{key}.json"))).ok()
+    }
+
+    fn store(&self, study: &str, key: &str, text: &str) {
+        // The same atomic, fsynced, signal-safe write as every other output of the run.
+        if let Err(e) = write_atomic(&self.dir(study).join(format!("{key}.json")), text.as_bytes()) {
+            if let Ok(mut w) = self.errors.lock() {
+                w.push(e);
+            }
+        }
+    }
+}
+// ---------------------------------------------------------------------------------------
+
 fn lib_err(file: &Path, e: paradyn_report::Error) -> CliError {
     if e.is_input() {
         CliError::input(format!("{}: {e}", file.display()))
@@ -274,16 +305,27 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
         let res = serde_json::to_vec(r)
             .map_err(|e| CliError::failed(e.to_string()))
             .and_then(|bytes| write_atomic(&studies_dir.join(format!("{}.json", r.name)), &bytes));
-        if let Err(e) = res {
-            if let Ok(mut w) = write_errors.lock() {
-                w.push(e);
+        match res {
+            // The study is stored: its checkpoints are no longer needed.
+            Ok(()) => {
+                let _ = fs::remove_dir_all(studies_dir.join(format!("{}.chunks", r.name)));
+            }
+            Err(e) => {
+                if let Ok(mut w) = write_errors.lock() {
+                    w.push(e);
+                }
             }
         }
         bar.set_message(format!("{} done", r.name));
     };
+    let chunks = ChunkDir {
+        studies: &studies_dir,
+        errors: &write_errors,
+    };
     let hooks = Hooks {
         progress: &progress,
         done: &done,
+        checkpoints: Some(&chunks),
     };
     let results = paradyn_report::with_jobs(c.jobs, || {
         paradyn_report::run_batch(&batch, &previous, version, &hooks)
