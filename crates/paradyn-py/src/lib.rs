@@ -187,13 +187,7 @@ fn constraints(py: Python<'_>, sc: &Scenario, overrides: &str) -> PyResult<(Cons
     }
     let sec = DesignSection::from_value(&Value::Object(section), &sc.model)
         .map_err(|e| design_err(py, &sc.label, e))?;
-    let c = Constraints {
-        max_impact_velocity: sec.max_impact_velocity,
-        impact_velocity: sec.impact_velocity.unwrap_or_default(),
-        max_opening_load: sec.max_opening_load.clone(),
-        max_load_factor: sec.max_load_factor,
-        require_deployments: sec.require_deployments.unwrap_or(true),
-    };
+    let c = sec.constraints();
     c.check(&sc.model)
         .map_err(|e| input_error(py, format!("{}: {e}", sc.label), None))?;
     Ok((c, sec))
