@@ -14,11 +14,13 @@ pub mod spec;
 pub mod stats;
 pub mod study;
 pub mod table;
+pub mod verdict;
 
 pub use error::{Error, Result};
 pub use report::{build, File, Report, RunInfo};
 pub use spec::{Batch, BatchFile};
 pub use study::{run_batch, Hooks, Status, StudyResult};
+pub use verdict::{Outcome, Verdict};
 
 /// Run `f` on a rayon pool of `jobs` threads (all cores when `None`). The results of the
 /// studies do not depend on the number of threads.

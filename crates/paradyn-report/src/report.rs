@@ -7,7 +7,8 @@ use serde_json::{json, Value};
 use crate::figure;
 use crate::spec::Batch;
 use crate::study::{Status, StudyResult};
-use crate::table::{esc, fmt_num, Table};
+use crate::table::{esc, Table};
+use crate::verdict::{self, Verdict};
 
 /// What the binary knows about the run, recorded so the report can be reproduced.
 #[derive(Debug, Clone)]
@@ -32,9 +33,11 @@ pub struct File {
 }
 
 /// Every file of a report.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Report {
     pub files: Vec<File>,
+    /// The first page: the answer of the review (also `verdict` in `summary.json`).
+    pub verdict: Verdict,
     /// Figures that could not be drawn (the report says so too).
     pub figure_errors: Vec<String>,
 }
@@ -81,9 +84,21 @@ fn method(kind: &str) -> Option<&'static str> {
     }
 }
 
+/// `summary.json`: the verdict first, then the rest (keys in order).
+#[derive(serde::Serialize)]
+struct Summary<'a> {
+    verdict: &'a Verdict,
+    #[serde(flatten)]
+    rest: Value,
+}
+
 /// Build every output file.
 pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
-    let mut rep = Report::default();
+    let mut rep = Report {
+        files: Vec::new(),
+        verdict: verdict::build(batch, results),
+        figure_errors: Vec::new(),
+    };
     let mut svgs: Vec<(String, String, String, String)> = Vec::new(); // (study, name, title/caption, svg)
     for r in results {
         for f in &r.figures {
@@ -159,7 +174,15 @@ pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
     });
     rep.files.push(File {
         name: "summary.json".into(),
-        contents: format!("{}\n", serde_json::to_string_pretty(&summary).unwrap_or_default()).into_bytes(),
+        contents: format!(
+            "{}\n",
+            serde_json::to_string_pretty(&Summary {
+                verdict: &rep.verdict,
+                rest: summary
+            })
+            .unwrap_or_default()
+        )
+        .into_bytes(),
     });
     rep.files.push(File {
         name: "inputs/batch.json".into(),
@@ -193,11 +216,21 @@ pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
     });
     rep.files.push(File {
         name: "report.md".into(),
-        contents: markdown(batch, results, info, &failed, &cmp_table, &rep.figure_errors).into_bytes(),
+        contents: markdown(
+            &rep.verdict,
+            batch,
+            results,
+            info,
+            &failed,
+            &cmp_table,
+            &rep.figure_errors,
+        )
+        .into_bytes(),
     });
     rep.files.push(File {
         name: "report.html".into(),
         contents: html(
+            &rep.verdict,
             batch,
             results,
             info,
@@ -212,41 +245,11 @@ pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
 }
 
 fn limits_text(batch: &Batch) -> Vec<String> {
-    let c = &batch.limits;
-    let mut v = Vec::new();
-    if let Some(l) = c.max_impact_velocity {
-        v.push(format!(
-            "impact velocity ≤ {l} m/s ({})",
-            c.impact_velocity.describe()
-        ));
-    }
-    for l in &c.max_opening_load {
-        v.push(format!(
-            "peak opening load of {} ≤ {} kN",
-            l.parachute,
-            fmt_num(l.limit / 1000.0)
-        ));
-    }
-    if let Some(l) = c.max_load_factor {
-        v.push(format!("load factor ≤ {l} g"));
-    }
-    if c.require_deployments {
-        v.push("every deployment fires and starts filling before impact".into());
-    }
-    if c.require_full_open {
-        v.push(if c.min_full_open_height > 0.0 {
-            format!(
-                "every canopy deployed and not released is fully open at or above {} m",
-                fmt_num(c.min_full_open_height)
-            )
-        } else {
-            "every canopy deployed and not released is fully open before impact".into()
-        });
-    }
-    v
+    verdict::limits_words(&batch.limits)
 }
 
 fn markdown(
+    verdict: &Verdict,
     batch: &Batch,
     results: &[StudyResult],
     info: &RunInfo,
@@ -255,6 +258,7 @@ fn markdown(
     fig_errors: &[String],
 ) -> String {
     let mut s = format!("# {}\n\n", batch.name);
+    s.push_str(&verdict.to_markdown());
     s.push_str(&format!(
         "paradyn {} — batch `{}`, base scenario `{}`. Inputs as run: `inputs/`.\n\n",
         info.tool_version, info.batch_path, info.scenario_path
@@ -354,6 +358,7 @@ fn strip_xml_decl(svg: &str) -> &str {
 }
 
 fn html(
+    verdict: &Verdict,
     batch: &Batch,
     results: &[StudyResult],
     info: &RunInfo,
@@ -369,6 +374,7 @@ fn html(
         esc(&batch.name)
     ));
     s.push_str(&format!("<h1>{}</h1>\n", esc(&batch.name)));
+    s.push_str(&verdict.to_html());
     s.push_str(&format!(
         "<p>paradyn {} — batch <code>{}</code>, base scenario <code>{}</code>. Inputs as run: <a href=\"inputs/manifest.json\">inputs/</a>; all numbers: <a href=\"summary.json\">summary.json</a>.</p>\n",
         esc(&info.tool_version),

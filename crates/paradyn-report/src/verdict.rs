@@ -1,0 +1,584 @@
+//! The verdict: the first page of the report and the top of `summary.json`. It answers the
+//! review's questions before any study — the design, each limit at the nominal design with
+//! PASS / FAIL and its margin, the minimum firing height nominal and at each stated probability
+//! with its confidence bound — and lists in words every finding that should stop the review
+//! (a probability target that no height meets, a limit broken at the nominal design, a canopy
+//! not fully open at impact, a failed study).
+use paradyn_sim::model::Trigger;
+use paradyn_sim::{fly, FlyOptions};
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::spec::{Batch, Kind};
+use crate::study::{Status, StudyResult};
+use crate::table::{esc, fmt_num};
+
+/// PASS or FAIL.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Outcome {
+    #[serde(rename = "PASS")]
+    Pass,
+    #[serde(rename = "FAIL")]
+    Fail,
+}
+
+impl Outcome {
+    fn of(ok: bool) -> Self {
+        if ok {
+            Outcome::Pass
+        } else {
+            Outcome::Fail
+        }
+    }
+    pub fn word(self) -> &'static str {
+        match self {
+            Outcome::Pass => "PASS",
+            Outcome::Fail => "FAIL",
+        }
+    }
+}
+
+/// One event of the sequence as designed.
+#[derive(Debug, Clone, Serialize)]
+pub struct EventLine {
+    pub name: String,
+    /// In words: "at 9 s after release", "3 s after timer1", "below 300 m".
+    pub trigger: String,
+}
+
+/// One canopy as designed.
+#[derive(Debug, Clone, Serialize)]
+pub struct CanopyLine {
+    pub name: String,
+    pub area_m2: f64,
+    pub cd: f64,
+    pub drag_area_m2: f64,
+    pub mass_kg: f64,
+}
+
+/// The design under review (the batch's base scenario with its overrides).
+#[derive(Debug, Clone, Serialize)]
+pub struct Design {
+    pub release_altitude_m: f64,
+    pub release_speed_m_s: f64,
+    pub store_mass_kg: f64,
+    pub events: Vec<EventLine>,
+    pub parachutes: Vec<CanopyLine>,
+}
+
+/// One limit at the nominal design.
+#[derive(Debug, Clone, Serialize)]
+pub struct LimitLine {
+    pub constraint: String,
+    pub value: Option<f64>,
+    pub limit: f64,
+    pub unit: String,
+    /// Limit minus value on the safe side (positive: met), in `unit`.
+    pub margin: Option<f64>,
+    pub result: Outcome,
+}
+
+/// A minimum firing height with probability `probability` (a Monte-Carlo study).
+#[derive(Debug, Clone, Serialize)]
+pub struct ProbabilityLine {
+    pub study: String,
+    pub probability: f64,
+    pub confidence: f64,
+    pub estimate_m: Option<f64>,
+    pub upper_bound_m: Option<f64>,
+    /// The limits that study checks, in words.
+    pub limits: String,
+    /// Whether some height in the searched range meets the target (with its bound).
+    pub result: Outcome,
+}
+
+/// The minimum firing height: nominal and at each stated probability.
+#[derive(Debug, Clone, Serialize)]
+pub struct MinHeight {
+    /// From the first `min-altitude` study (else a Monte Carlo's nominal search).
+    pub nominal_m: Option<f64>,
+    pub nominal_source: Option<String>,
+    pub probabilities: Vec<ProbabilityLine>,
+}
+
+/// The first page of the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct Verdict {
+    /// FAIL when a requirement is not met or a study failed.
+    pub result: Outcome,
+    /// Every requirement met: no limit broken at the nominal design, every probability target
+    /// reached by some height. (A failed study is not a requirement: see `failed_studies`.)
+    pub requirements_met: bool,
+    pub failed_studies: Vec<String>,
+    pub design: Design,
+    pub limits: Vec<LimitLine>,
+    pub min_firing_height: MinHeight,
+    /// What stops the review, in words (empty: nothing).
+    pub findings: Vec<String>,
+    /// Other things the board should know, in words.
+    pub notes: Vec<String>,
+}
+
+fn trigger_words(model: &paradyn_sim::Model, t: &Trigger) -> String {
+    match t {
+        Trigger::Time(s) => format!("{} s after release", fmt_num(*s)),
+        Trigger::After { event, delay } => format!(
+            "{} s after {}",
+            fmt_num(*delay),
+            model.events.get(*event).map_or("?", |e| e.name.as_str())
+        ),
+        Trigger::HeightBelow(h) => format!("on descending through {} m", fmt_num(*h)),
+    }
+}
+
+/// The limits of a constraint set, in words.
+pub fn limits_words(c: &paradyn_design::Constraints) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Some(l) = c.max_impact_velocity {
+        v.push(format!(
+            "impact velocity ≤ {} m/s ({})",
+            fmt_num(l),
+            c.impact_velocity.describe()
+        ));
+    }
+    for l in &c.max_opening_load {
+        v.push(format!(
+            "peak opening load of {} ≤ {} kN",
+            l.parachute,
+            fmt_num(l.limit / 1000.0)
+        ));
+    }
+    if let Some(l) = c.max_load_factor {
+        v.push(format!("load factor ≤ {} g", fmt_num(l)));
+    }
+    if c.require_deployments {
+        v.push("every deployment fires and starts filling before impact".into());
+    }
+    if c.require_full_open {
+        v.push(if c.min_full_open_height > 0.0 {
+            format!(
+                "every canopy deployed and not released is fully open at or above {} m",
+                fmt_num(c.min_full_open_height)
+            )
+        } else {
+            "every canopy deployed and not released is fully open before impact".into()
+        });
+    }
+    v
+}
+
+/// Build the verdict of a batch from its study results. Flies the nominal design once (the
+/// batch's base scenario) to check the limits there.
+pub fn build(batch: &Batch, results: &[StudyResult]) -> Verdict {
+    let m = &batch.base_model;
+    let design = Design {
+        release_altitude_m: m.release.altitude,
+        release_speed_m_s: m.release.speed,
+        store_mass_kg: m.store.mass,
+        events: m
+            .events
+            .iter()
+            .map(|e| EventLine {
+                name: e.name.clone(),
+                trigger: trigger_words(m, &e.trigger),
+            })
+            .collect(),
+        parachutes: m
+            .parachutes
+            .iter()
+            .map(|p| CanopyLine {
+                name: p.name.clone(),
+                area_m2: p.area,
+                cd: p.cd,
+                drag_area_m2: p.full_drag_area(),
+                mass_kg: p.mass,
+            })
+            .collect(),
+    };
+    let mut findings = Vec::new();
+    let mut notes = Vec::new();
+    let mut requirements_met = true;
+    let mut limits = Vec::new();
+    match fly(m, FlyOptions { trajectory: false }) {
+        Ok(f) => {
+            let s = &f.summary;
+            let e = paradyn_design::evaluate(m, s, &batch.limits);
+            for v in &e.values {
+                limits.push(LimitLine {
+                    constraint: v.name.clone(),
+                    value: v.value,
+                    limit: v.limit,
+                    unit: v.unit.to_string(),
+                    margin: v.slack,
+                    result: Outcome::of(v.satisfied),
+                });
+                if !v.satisfied {
+                    requirements_met = false;
+                    findings.push(format!(
+                        "At the nominal design (release at {} m) the limit \"{}\" is broken: {} against {} {}.",
+                        fmt_num(m.release.altitude),
+                        v.name,
+                        v.value.map_or("no value".to_string(), |x| format!("{} {}", fmt_num(x), v.unit)),
+                        fmt_num(v.limit),
+                        v.unit
+                    ));
+                }
+            }
+            for p in &s.parachutes {
+                if p.deploy_time.is_none() || p.release_time.is_some_and(|r| r <= s.impact.time) {
+                    continue;
+                }
+                let open = p.full_open_time.is_some_and(|t| t <= s.impact.time);
+                if !open {
+                    findings.push(format!(
+                        "At the nominal design the canopy {} is not fully open at impact ({}).",
+                        p.name,
+                        match p.fill_start_time {
+                            Some(t) =>
+                                format!("filling started {} s before impact", fmt_num(s.impact.time - t)),
+                            None => "filling never started".into(),
+                        }
+                    ));
+                    if !batch.limits.require_full_open {
+                        // Not a limit of this batch, but it stops the review all the same.
+                        requirements_met = false;
+                    }
+                }
+            }
+        }
+        Err(e) => {
+            requirements_met = false;
+            findings.push(format!("The nominal design could not be flown: {e}."));
+        }
+    }
+
+    let mut min = MinHeight {
+        nominal_m: None,
+        nominal_source: None,
+        probabilities: Vec::new(),
+    };
+    let failed_studies: Vec<String> = results
+        .iter()
+        .filter(|r| r.status == Status::Failed)
+        .map(|r| r.name.clone())
+        .collect();
+    for r in results {
+        if r.status == Status::Failed {
+            findings.push(format!(
+                "Study {} ({}) failed: {}. Its answer is missing from this review.",
+                r.name,
+                r.kind,
+                r.error.clone().unwrap_or_default()
+            ));
+            continue;
+        }
+        if r.failed_items > 0 {
+            notes.push(format!(
+                "Study {}: {} items (samples or grid points) failed and are left out of its results.",
+                r.name, r.failed_items
+            ));
+        }
+        let spec = batch.studies.iter().find(|s| s.name == r.name);
+        match r.kind.as_str() {
+            "min-altitude" if min.nominal_source.is_none() => {
+                min.nominal_source = Some(r.name.clone());
+                match r.summary.get("min_altitude_m").and_then(Value::as_f64) {
+                    Some(h) => min.nominal_m = Some(h),
+                    None => {
+                        requirements_met = false;
+                        findings.push(format!(
+                            "Study {}: no release height in the searched range meets every limit at the nominal design.",
+                            r.name
+                        ));
+                    }
+                }
+            }
+            "monte-carlo" => {
+                let Some(mh) = r.summary.get("min_height").filter(|v| v.is_object()) else {
+                    continue;
+                };
+                let f = |k: &str| mh.get(k).and_then(Value::as_f64);
+                let q = f("probability").unwrap_or(f64::NAN);
+                let conf = f("confidence").unwrap_or(f64::NAN);
+                let est = f("estimate_m");
+                let bound = f("upper_bound_m");
+                let words = spec
+                    .map(|s| limits_words(&s.limits).join("; "))
+                    .unwrap_or_default();
+                let own = spec.is_some_and(|s| s.limits != batch.limits);
+                let range = spec
+                    .and_then(|s| match &s.kind {
+                        Kind::MonteCarlo(mc) => mc.min_height.as_ref().map(|h| (h.from, h.to)),
+                        _ => None,
+                    })
+                    .map(|(a, b)| format!("{}..{} m", fmt_num(a), fmt_num(b)))
+                    .unwrap_or_else(|| "the searched range".into());
+                let ok = bound.is_some();
+                if !ok {
+                    requirements_met = false;
+                    findings.push(format!(
+                        "Study {}: no release height in {range} meets the limits with probability {} at {} % confidence{}{}.",
+                        r.name,
+                        fmt_num(q),
+                        fmt_num(conf * 100.0),
+                        if own { " (with that study's own limits: " } else { " (limits: " },
+                        format_args!("{words})")
+                    ));
+                } else if let Some(b) = bound {
+                    if b > m.release.altitude {
+                        notes.push(format!(
+                            "Study {}: the design's release height {} m is below the {} % confidence bound {} m of the minimum firing height with probability {}.",
+                            r.name,
+                            fmt_num(m.release.altitude),
+                            fmt_num(conf * 100.0),
+                            fmt_num(b),
+                            fmt_num(q)
+                        ));
+                    }
+                }
+                if min.nominal_m.is_none() && min.nominal_source.is_none() {
+                    if let Some(h) = f("nominal_m") {
+                        min.nominal_m = Some(h);
+                        min.nominal_source = Some(r.name.clone());
+                    }
+                }
+                min.probabilities.push(ProbabilityLine {
+                    study: r.name.clone(),
+                    probability: q,
+                    confidence: conf,
+                    estimate_m: est,
+                    upper_bound_m: bound,
+                    limits: if own {
+                        format!("the study's own: {words}")
+                    } else {
+                        format!("the batch's: {words}")
+                    },
+                    result: Outcome::of(ok),
+                });
+            }
+            _ => {}
+        }
+    }
+    // Two Monte Carlo studies of the same probability that disagree on whether it can be met
+    // differ only in their limits: say which limit decides.
+    let met: Vec<&ProbabilityLine> = min
+        .probabilities
+        .iter()
+        .filter(|p| p.result == Outcome::Pass)
+        .collect();
+    for p in min.probabilities.iter().filter(|p| p.result == Outcome::Fail) {
+        for o in met.iter().filter(|o| o.probability == p.probability) {
+            notes.push(format!(
+                "Studies {} and {} disagree on the probability {}: only their limits differ ({} against {}), so a limit checked by {} alone decides that no height reaches it.",
+                p.study,
+                o.study,
+                fmt_num(p.probability),
+                p.limits,
+                o.limits,
+                p.study
+            ));
+        }
+    }
+    Verdict {
+        result: Outcome::of(requirements_met && failed_studies.is_empty()),
+        requirements_met,
+        failed_studies,
+        design,
+        limits,
+        min_firing_height: min,
+        findings,
+        notes,
+    }
+}
+
+fn opt(x: Option<f64>, unit: &str) -> String {
+    x.map_or("—".into(), |x| {
+        if unit.is_empty() {
+            fmt_num(x)
+        } else {
+            format!("{} {unit}", fmt_num(x))
+        }
+    })
+}
+
+impl Verdict {
+    fn design_lines(&self) -> Vec<String> {
+        let d = &self.design;
+        let mut v = vec![format!(
+            "Release at {} m above ground at {} m/s; store {} kg.",
+            fmt_num(d.release_altitude_m),
+            fmt_num(d.release_speed_m_s),
+            fmt_num(d.store_mass_kg)
+        )];
+        let ev: Vec<String> = d
+            .events
+            .iter()
+            .map(|e| format!("{} {}", e.name, e.trigger))
+            .collect();
+        if !ev.is_empty() {
+            v.push(format!("Sequence: {}.", ev.join("; ")));
+        }
+        let ch: Vec<String> = d
+            .parachutes
+            .iter()
+            .map(|p| {
+                format!(
+                    "{} {} m² (Cd {}, CdS {} m², {} kg)",
+                    p.name,
+                    fmt_num(p.area_m2),
+                    fmt_num(p.cd),
+                    fmt_num(p.drag_area_m2),
+                    fmt_num(p.mass_kg)
+                )
+            })
+            .collect();
+        if !ch.is_empty() {
+            v.push(format!("Canopies: {}.", ch.join("; ")));
+        }
+        v
+    }
+
+    fn headline(&self) -> String {
+        match (self.result, self.requirements_met) {
+            (Outcome::Pass, _) => "PASS — every requirement is met and every study ran.".into(),
+            (Outcome::Fail, false) => format!("FAIL — {} finding(s) stop the review.", self.findings.len()),
+            (Outcome::Fail, true) => "FAIL — a study failed; its answer is missing.".into(),
+        }
+    }
+
+    /// The verdict as the first section of `report.md`.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!("## Verdict: {}\n\n", self.headline());
+        for f in &self.findings {
+            s.push_str(&format!("- **{f}**\n"));
+        }
+        if !self.findings.is_empty() {
+            s.push('\n');
+        }
+        s.push_str("**Design.** ");
+        s.push_str(&self.design_lines().join(" "));
+        s.push_str("\n\n");
+        if !self.limits.is_empty() {
+            s.push_str(
+                "| limit at the nominal design | value | limit | margin | result |\n|---|---|---|---|---|\n",
+            );
+            for l in &self.limits {
+                s.push_str(&format!(
+                    "| {} | {} | {} | {} | {} |\n",
+                    l.constraint,
+                    opt(l.value, &l.unit),
+                    opt(Some(l.limit), &l.unit),
+                    opt(l.margin, &l.unit),
+                    l.result.word()
+                ));
+            }
+            s.push('\n');
+        }
+        s.push_str(&format!(
+            "**Minimum firing height.** Nominal: {}{}.\n\n",
+            opt(self.min_firing_height.nominal_m, "m"),
+            self.min_firing_height
+                .nominal_source
+                .as_ref()
+                .map(|n| format!(" (study {n})"))
+                .unwrap_or_default()
+        ));
+        if !self.min_firing_height.probabilities.is_empty() {
+            s.push_str("| probability | estimate | upper confidence bound | study | limits | result |\n|---|---|---|---|---|---|\n");
+            for p in &self.min_firing_height.probabilities {
+                s.push_str(&format!(
+                    "| {} | {} | {} ({} % confidence) | {} | {} | {} |\n",
+                    fmt_num(p.probability),
+                    opt(p.estimate_m, "m"),
+                    opt(p.upper_bound_m, "m"),
+                    fmt_num(p.confidence * 100.0),
+                    p.study,
+                    p.limits,
+                    p.result.word()
+                ));
+            }
+            s.push('\n');
+        }
+        for n in &self.notes {
+            s.push_str(&format!("- {n}\n"));
+        }
+        if !self.notes.is_empty() {
+            s.push('\n');
+        }
+        s
+    }
+
+    /// The verdict as the first `<section>` of `report.html`.
+    pub fn to_html(&self) -> String {
+        let cls = match self.result {
+            Outcome::Pass => "pass",
+            Outcome::Fail => "fail",
+        };
+        let mut s = format!(
+            "<section id=\"verdict\" class=\"verdict {cls}\"><h2>Verdict: {}</h2>\n",
+            esc(&self.headline())
+        );
+        if !self.findings.is_empty() {
+            s.push_str("<ul class=\"findings\">");
+            for f in &self.findings {
+                s.push_str(&format!("<li><b>{}</b></li>", esc(f)));
+            }
+            s.push_str("</ul>\n");
+        }
+        s.push_str(&format!(
+            "<p><b>Design.</b> {}</p>\n",
+            esc(&self.design_lines().join(" "))
+        ));
+        if !self.limits.is_empty() {
+            s.push_str("<table class=\"verdict-limits\"><thead><tr><th>limit at the nominal design</th><th>value</th><th>limit</th><th>margin</th><th>result</th></tr></thead><tbody>");
+            for l in &self.limits {
+                s.push_str(&format!(
+                    "<tr><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"{}\">{}</td></tr>",
+                    esc(&l.constraint),
+                    esc(&opt(l.value, &l.unit)),
+                    esc(&opt(Some(l.limit), &l.unit)),
+                    esc(&opt(l.margin, &l.unit)),
+                    if l.result == Outcome::Pass { "pass" } else { "fail" },
+                    l.result.word()
+                ));
+            }
+            s.push_str("</tbody></table>\n");
+        }
+        s.push_str(&format!(
+            "<p><b>Minimum firing height.</b> Nominal: {}{}.</p>\n",
+            esc(&opt(self.min_firing_height.nominal_m, "m")),
+            esc(&self
+                .min_firing_height
+                .nominal_source
+                .as_ref()
+                .map(|n| format!(" (study {n})"))
+                .unwrap_or_default())
+        ));
+        if !self.min_firing_height.probabilities.is_empty() {
+            s.push_str("<table class=\"verdict-heights\"><thead><tr><th>probability</th><th>estimate</th><th>upper confidence bound</th><th>study</th><th>limits</th><th>result</th></tr></thead><tbody>");
+            for p in &self.min_firing_height.probabilities {
+                s.push_str(&format!(
+                    "<tr><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{} ({} % confidence)</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td></tr>",
+                    esc(&fmt_num(p.probability)),
+                    esc(&opt(p.estimate_m, "m")),
+                    esc(&opt(p.upper_bound_m, "m")),
+                    esc(&fmt_num(p.confidence * 100.0)),
+                    esc(&p.study),
+                    esc(&p.limits),
+                    if p.result == Outcome::Pass { "pass" } else { "fail" },
+                    p.result.word()
+                ));
+            }
+            s.push_str("</tbody></table>\n");
+        }
+        if !self.notes.is_empty() {
+            s.push_str("<ul class=\"notes\">");
+            for n in &self.notes {
+                s.push_str(&format!("<li>{}</li>", esc(n)));
+            }
+            s.push_str("</ul>\n");
+        }
+        s.push_str("</section>\n");
+        s
+    }
+}
