@@ -5,4 +5,5 @@ mod common;
 mod design;
 mod files;
 mod fit;
+mod report;
 mod simulate;

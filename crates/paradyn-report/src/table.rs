@@ -60,16 +60,22 @@ pub struct Table {
 /// Tables longer than this are linked from the report, not printed in it.
 pub const MAX_INLINE_ROWS: usize = 40;
 
-/// A number for reading: about four significant digits, no exponent for usual magnitudes.
+/// A number for reading: about four significant digits, no exponent for usual magnitudes, and
+/// no trailing zeros (a count or a stage number prints as an integer: `36`, not `36.00`).
 pub fn fmt_num(x: f64) -> String {
     if !x.is_finite() {
         return "—".into();
     }
     let a = x.abs();
-    if a == 0.0 {
-        "0".into()
+    let s = if a == 0.0 {
+        return "0".into();
     } else if !(1e-3..1e6).contains(&a) {
-        format!("{x:.3e}")
+        let s = format!("{x:.3e}");
+        // 1.500e-4 → 1.5e-4
+        return match s.split_once('e') {
+            Some((m, e)) => format!("{}e{e}", trim_zeros(m)),
+            None => s,
+        };
     } else if a >= 1000.0 {
         format!("{x:.0}")
     } else if a >= 100.0 {
@@ -80,6 +86,16 @@ pub fn fmt_num(x: f64) -> String {
         format!("{x:.3}")
     } else {
         format!("{x:.4}")
+    };
+    trim_zeros(&s).to_string()
+}
+
+/// `9.000` → `9`, `0.9900` → `0.99`; integers unchanged.
+fn trim_zeros(s: &str) -> &str {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        s
     }
 }
 
@@ -243,7 +259,7 @@ mod tests {
         t.rows.push(vec![Cell::from(1.5), Cell::from("a,b")]);
         t.rows.push(vec![Cell::from(f64::NAN), Cell::Empty]);
         assert_eq!(t.to_csv(), "x_m,label\n1.5,\"a,b\"\n,\n");
-        assert!(t.to_markdown().contains("| 1.500 | a,b |"));
+        assert!(t.to_markdown().contains("| 1.5 | a,b |"));
         assert!(t.to_html().contains("A &lt;table&gt;"));
         let back: Table = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
         assert_eq!(back, t);
@@ -256,5 +272,14 @@ mod tests {
         assert_eq!(fmt_num(6.2271), "6.227");
         assert_eq!(fmt_num(0.18274), "0.1827");
         assert_eq!(fmt_num(f64::INFINITY), "—");
+        // Counts, stage numbers and round values print without trailing zeros.
+        assert_eq!(fmt_num(36.0), "36");
+        assert_eq!(fmt_num(1.0), "1");
+        assert_eq!(fmt_num(0.99), "0.99");
+        assert_eq!(fmt_num(95.0), "95");
+        assert_eq!(fmt_num(-2.5), "-2.5");
+        assert_eq!(fmt_num(1500.0), "1500");
+        assert_eq!(fmt_num(1.5e-4), "1.5e-4");
+        assert_eq!(fmt_num(2.0e7), "2e7");
     }
 }

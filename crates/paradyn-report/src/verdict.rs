@@ -86,8 +86,10 @@ pub struct ProbabilityLine {
     pub confidence: f64,
     pub estimate_m: Option<f64>,
     pub upper_bound_m: Option<f64>,
+    /// Whose limits the study checks: `batch` or `study` (its own).
+    pub limits_source: String,
     /// The limits that study checks, in words.
-    pub limits: String,
+    pub limits: Vec<String>,
     /// Whether some height in the searched range meets the target (with its bound).
     pub result: Outcome,
 }
@@ -121,6 +123,7 @@ pub struct Verdict {
 
 fn trigger_words(model: &paradyn_sim::Model, t: &Trigger) -> String {
     match t {
+        Trigger::Time(s) if *s == 0.0 => "at release".into(),
         Trigger::Time(s) => format!("{} s after release", fmt_num(*s)),
         Trigger::After { event, delay } => format!(
             "{} s after {}",
@@ -302,9 +305,8 @@ pub fn build(batch: &Batch, results: &[StudyResult]) -> Verdict {
                 let conf = f("confidence").unwrap_or(f64::NAN);
                 let est = f("estimate_m");
                 let bound = f("upper_bound_m");
-                let words = spec
-                    .map(|s| limits_words(&s.limits).join("; "))
-                    .unwrap_or_default();
+                let list = spec.map(|s| limits_words(&s.limits)).unwrap_or_default();
+                let words = list.join("; ");
                 let own = spec.is_some_and(|s| s.limits != batch.limits);
                 let range = spec
                     .and_then(|s| match &s.kind {
@@ -314,15 +316,24 @@ pub fn build(batch: &Batch, results: &[StudyResult]) -> Verdict {
                     .map(|(a, b)| format!("{}..{} m", fmt_num(a), fmt_num(b)))
                     .unwrap_or_else(|| "the searched range".into());
                 let ok = bound.is_some();
-                if !ok {
+                let too_few = mh.get("rank").is_some_and(Value::is_null) && est.is_some();
+                if !ok && too_few {
                     requirements_met = false;
                     findings.push(format!(
-                        "Study {}: no release height in {range} meets the limits with probability {} at {} % confidence{}{}.",
+                        "Study {}: too few samples to bound the minimum firing height with probability {} at {} % confidence; the target is not demonstrated.",
                         r.name,
                         fmt_num(q),
                         fmt_num(conf * 100.0),
-                        if own { " (with that study's own limits: " } else { " (limits: " },
-                        format_args!("{words})")
+                    ));
+                } else if !ok {
+                    requirements_met = false;
+                    findings.push(format!(
+                        "Study {}: no release height in {range} meets the limits with probability {}{} ({}limits: {words}). {}",
+                        r.name,
+                        fmt_num(q),
+                        if conf.is_finite() { format!(" at {} % confidence", fmt_num(conf * 100.0)) } else { String::new() },
+                        if own { "the study's own " } else { "" },
+                        r.findings.first().cloned().unwrap_or_default()
                     ));
                 } else if let Some(b) = bound {
                     if b > m.release.altitude {
@@ -348,11 +359,8 @@ pub fn build(batch: &Batch, results: &[StudyResult]) -> Verdict {
                     confidence: conf,
                     estimate_m: est,
                     upper_bound_m: bound,
-                    limits: if own {
-                        format!("the study's own: {words}")
-                    } else {
-                        format!("the batch's: {words}")
-                    },
+                    limits_source: if own { "study" } else { "batch" }.into(),
+                    limits: list,
                     result: Outcome::of(ok),
                 });
             }
@@ -368,14 +376,22 @@ pub fn build(batch: &Batch, results: &[StudyResult]) -> Verdict {
         .collect();
     for p in min.probabilities.iter().filter(|p| p.result == Outcome::Fail) {
         for o in met.iter().filter(|o| o.probability == p.probability) {
-            notes.push(format!(
-                "Studies {} and {} disagree on the probability {}: only their limits differ ({} against {}), so a limit checked by {} alone decides that no height reaches it.",
+            let only: Vec<&String> = p.limits.iter().filter(|l| !o.limits.contains(l)).collect();
+            let other: Vec<&String> = o.limits.iter().filter(|l| !p.limits.contains(l)).collect();
+            if only.is_empty() && other.is_empty() {
+                continue;
+            }
+            let join = |v: &[&String]| v.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("; ");
+            findings.push(format!(
+                "Studies {} and {} disagree on the probability {}: {} reaches it, {} does not. Their limits differ: {}{}. The probability target holds only without {}.",
                 p.study,
                 o.study,
                 fmt_num(p.probability),
-                p.limits,
-                o.limits,
-                p.study
+                o.study,
+                p.study,
+                if only.is_empty() { String::new() } else { format!("only {} checks {}", p.study, join(&only)) },
+                if other.is_empty() { String::new() } else { format!("{}only {} checks {}", if only.is_empty() { "" } else { "; " }, o.study, join(&other)) },
+                if only.is_empty() { "that difference".to_string() } else { join(&only) }
             ));
         }
     }
@@ -484,7 +500,7 @@ impl Verdict {
                 .unwrap_or_default()
         ));
         if !self.min_firing_height.probabilities.is_empty() {
-            s.push_str("| probability | estimate | upper confidence bound | study | limits | result |\n|---|---|---|---|---|---|\n");
+            s.push_str("| probability | estimate | upper confidence bound | study | limits (batch's or study's own) | result |\n|---|---|---|---|---|---|\n");
             for p in &self.min_firing_height.probabilities {
                 s.push_str(&format!(
                     "| {} | {} | {} ({} % confidence) | {} | {} | {} |\n",
@@ -493,7 +509,7 @@ impl Verdict {
                     opt(p.upper_bound_m, "m"),
                     fmt_num(p.confidence * 100.0),
                     p.study,
-                    p.limits,
+                    p.limits_source,
                     p.result.word()
                 ));
             }
@@ -555,7 +571,7 @@ impl Verdict {
                 .unwrap_or_default())
         ));
         if !self.min_firing_height.probabilities.is_empty() {
-            s.push_str("<table class=\"verdict-heights\"><thead><tr><th>probability</th><th>estimate</th><th>upper confidence bound</th><th>study</th><th>limits</th><th>result</th></tr></thead><tbody>");
+            s.push_str("<table class=\"verdict-heights\"><thead><tr><th>probability</th><th>estimate</th><th>upper confidence bound</th><th>study</th><th>limits (batch's or study's own)</th><th>result</th></tr></thead><tbody>");
             for p in &self.min_firing_height.probabilities {
                 s.push_str(&format!(
                     "<tr><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{} ({} % confidence)</td><td>{}</td><td>{}</td><td class=\"{}\">{}</td></tr>",
@@ -564,7 +580,7 @@ impl Verdict {
                     esc(&opt(p.upper_bound_m, "m")),
                     esc(&fmt_num(p.confidence * 100.0)),
                     esc(&p.study),
-                    esc(&p.limits),
+                    esc(&p.limits_source),
                     if p.result == Outcome::Pass { "pass" } else { "fail" },
                     p.result.word()
                 ));

@@ -44,7 +44,9 @@ pub struct BatchCommand {
     /// Reuse the studies already finished in --out (those whose inputs are unchanged).
     #[arg(long)]
     pub resume: bool,
-    /// Exit 1 when a study, a sample or a sweep point failed (default: record and exit 0).
+    /// Exit 1 when a study, a sample or a sweep point failed, and 3 when a requirement is not
+    /// met (a limit broken at the nominal design, a probability target no height reaches);
+    /// default: both are recorded in the report's verdict and the exit code is 0.
     #[arg(long)]
     pub strict: bool,
 }
@@ -220,6 +222,22 @@ fn stored(out: &Path, batch: &Batch) -> Vec<StudyResult> {
     v
 }
 
+/// The stderr line of a finished study when stderr is not a terminal: name, status, time.
+fn progress_line(r: &StudyResult, reused: bool) -> String {
+    let status = match r.status {
+        Status::Ok if r.failed_items > 0 => format!("ok ({} items failed)", r.failed_items),
+        Status::Ok => "ok".to_string(),
+        Status::Failed => "FAILED".to_string(),
+    };
+    format!(
+        "batch: study {} ({}) {status}{} in {:.2} s",
+        r.name,
+        r.kind,
+        if reused { ", reused" } else { "" },
+        r.elapsed_s
+    )
+}
+
 pub fn run(c: &BatchCommand) -> Result<ExitCode> {
     let batch_text = fs::read_to_string(&c.config)
         .map_err(|e| CliError::input(format!("{}: cannot read the batch file: {e}", c.config.display())))?;
@@ -256,7 +274,8 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
     let version = env!("CARGO_PKG_VERSION");
 
     let total: u64 = batch.studies.iter().map(study::work).sum();
-    let bar = if std::io::stderr().is_terminal() {
+    let terminal = std::io::stderr().is_terminal();
+    let bar = if terminal {
         let pb = indicatif::ProgressBar::new(total);
         if let Ok(style) = indicatif::ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} flights ({eta} left) {msg}",
@@ -280,6 +299,10 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
             }
         }
         bar.set_message(format!("{} done", r.name));
+        if !terminal {
+            // No progress bar without a terminal: one line per finished study, for CI logs.
+            eprintln!("{}", progress_line(r, false));
+        }
     };
     let hooks = Hooks {
         progress: &progress,
@@ -290,6 +313,13 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
     })
     .map_err(|e| lib_err(&c.config, e))?;
     bar.finish_and_clear();
+    if !terminal {
+        for r in &results {
+            if previous.iter().any(|p| p.digest == r.digest && p.name == r.name) {
+                eprintln!("{}", progress_line(r, true));
+            }
+        }
+    }
     // A study that could not be stored is an output that cannot be written: exit 2 like
     // every other write failure.
     let first_write_error = write_errors
@@ -349,11 +379,19 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
             }
         }
     }
+    let v = &report.verdict;
+    text.push_str(&format!("verdict: {}\n", v.result.word()));
+    for f in &v.findings {
+        text.push_str(&format!("    {f}\n"));
+    }
     text.push_str(&format!("report: {}\n", c.out.join("report.html").display()));
     drop(run_dir);
     output::print(&text)?;
     if any_failure && c.strict {
         return Ok(ExitCode::from(1));
+    }
+    if !v.requirements_met && c.strict {
+        return Ok(ExitCode::from(3));
     }
     Ok(ExitCode::SUCCESS)
 }

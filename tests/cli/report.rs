@@ -1,0 +1,138 @@
+//! The batch report's verdict, `--strict` for unmet requirements, progress lines without a
+//! terminal (issue 11).
+use std::fs;
+use std::path::Path;
+
+use crate::common::*;
+
+fn batch(dir: &Path, limits: &str, studies: &str) -> String {
+    let sirac = root().join("configs/sirac.json");
+    let text = format!(r#"{{"scenario": {sirac:?}, "limits": {limits}, "studies": [{studies}]}}"#);
+    let p = dir.join("batch.json");
+    fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+// The standard case lands under the drag chute at its terminal velocity
+// V_t = sqrt(2 m g / (rho CdS)) = sqrt(2 · 73.6 · 9.80665 / (1.225 · (0.0074 + 0.75 · 40.5)))
+// = 6.23 m/s (store 70 kg + drag chute 3.6 kg; sea-level ISA; README, "Where the model and the
+// paper differ"). A 6 m/s limit is therefore broken at every release height, 7 m/s is met.
+const FLIGHT: &str = r#"{"name": "flight", "kind": "flight"}"#;
+
+#[test]
+fn a_limit_broken_at_the_nominal_design_is_fail_and_strict_exits_3() {
+    let dir = scratch("report-strict-nominal");
+    let b = batch(&dir, r#"{"max_impact_velocity": "6 m/s"}"#, FLIGHT);
+    let out = dir.join("o");
+    let r = paradyn(&["batch", &b, "--out", out.to_str().unwrap()]);
+    assert_eq!(
+        r.code, 0,
+        "without --strict the verdict is recorded: {}",
+        r.stderr
+    );
+    let v = &summary(&out)["verdict"];
+    assert_eq!(v["result"], "FAIL");
+    assert_eq!(v["requirements_met"], false);
+    let row = &v["limits"][0];
+    assert_eq!(row["result"], "FAIL", "{row}");
+    assert!(row["margin"].as_f64().unwrap() < 0.0, "{row}");
+    assert!(v["findings"][0].as_str().unwrap().contains("is broken"), "{v}");
+    assert!(r.stdout.contains("verdict: FAIL"), "{}", r.stdout);
+    let strict = paradyn(&["batch", &b, "--out", dir.join("s").to_str().unwrap(), "--strict"]);
+    assert_eq!(strict.code, 3, "{}", strict.stderr);
+    assert!(dir.join("s/report.html").is_file());
+    // The same batch with a 7 m/s limit passes, and --strict exits 0.
+    let ok = batch(&dir, r#"{"max_impact_velocity": "7 m/s"}"#, FLIGHT);
+    let r = paradyn(&[
+        "batch",
+        &ok,
+        "--out",
+        dir.join("ok").to_str().unwrap(),
+        "--strict",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = &summary(&dir.join("ok"))["verdict"];
+    assert_eq!(v["result"], "PASS", "{v}");
+    assert_eq!(v["limits"][0]["result"], "PASS");
+}
+
+#[test]
+fn a_probability_target_no_height_meets_is_fail_and_strict_exits_3() {
+    // Only the store mass is dispersed (1 %, 1σ): V_t ∝ sqrt(m), so meeting 6 m/s would need
+    // a mass 7 % (7σ) below nominal: no sample meets it at any height, whereas the batch's
+    // 7 m/s is met by the nominal design. The Monte Carlo has its own limits, like the review's
+    // 'dispersions-impact' study.
+    let dir = scratch("report-strict-mc");
+    let studies = format!(
+        r#"{FLIGHT}, {{"name": "mc", "kind": "monte-carlo", "samples": 20, "seed": 1,
+            "limits": {{"max_impact_velocity": "6 m/s"}},
+            "dispersions": [{{"path": "store.mass", "distribution": "normal", "sd": "1 %"}}],
+            "min_height": {{"probability": 0.5, "from": "300 m", "to": "900 m"}}}}"#
+    );
+    let b = batch(&dir, r#"{"max_impact_velocity": "7 m/s"}"#, &studies);
+    let out = dir.join("o");
+    let r = paradyn(&["batch", &b, "--out", out.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v = &summary(&out)["verdict"];
+    assert_eq!(v["result"], "FAIL", "{v}");
+    assert_eq!(v["limits"][0]["result"], "PASS", "nominal meets 7 m/s: {v}");
+    let p = &v["min_firing_height"]["probabilities"][0];
+    assert_eq!(p["study"], "mc");
+    assert_eq!(p["result"], "FAIL");
+    assert_eq!(p["limits_source"], "study");
+    assert!(
+        v["findings"][0]
+            .as_str()
+            .unwrap()
+            .contains("no release height in 300..900 m"),
+        "{v}"
+    );
+    let html = fs::read_to_string(out.join("report.html")).unwrap();
+    let first = html.find("<section").unwrap();
+    assert!(html[first..].starts_with("<section id=\"verdict\""));
+    assert!(first < html.find("id=\"study-").unwrap());
+    let md = fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.lines().nth(2).unwrap().starts_with("## Verdict: FAIL"), "{md}");
+    let strict = paradyn(&["batch", &b, "--out", dir.join("s").to_str().unwrap(), "--strict"]);
+    assert_eq!(strict.code, 3, "{}", strict.stderr);
+}
+
+#[test]
+fn without_a_terminal_batch_prints_one_line_per_finished_study() {
+    let dir = scratch("report-progress");
+    let studies = format!(
+        r#"{FLIGHT}, {{"name": "alt", "kind": "sweep", "paths": [{{"path": "release.altitude", "values": ["300 m", "900 m"]}}]}}"#
+    );
+    let b = batch(&dir, r#"{"max_impact_velocity": "7 m/s"}"#, &studies);
+    let out = dir.join("o");
+    // The test's stderr is a pipe, not a terminal.
+    let r = paradyn(&["batch", &b, "--out", out.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let lines: Vec<&str> = r
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("batch: study "))
+        .collect();
+    assert_eq!(lines.len(), 2, "{}", r.stderr);
+    for (name, kind) in [("flight", "flight"), ("alt", "sweep")] {
+        let l = lines
+            .iter()
+            .find(|l| l.starts_with(&format!("batch: study {name} ({kind}) ok in ")))
+            .unwrap_or_else(|| panic!("no line for {name}: {}", r.stderr));
+        assert!(l.ends_with(" s"), "{l}");
+    }
+    assert!(!r.stderr.contains('\r'), "no progress bar drawn: {:?}", r.stderr);
+    let again = paradyn(&["batch", &b, "--out", out.to_str().unwrap(), "--resume"]);
+    assert_eq!(again.code, 0, "{}", again.stderr);
+    assert!(
+        again
+            .stderr
+            .contains("batch: study flight (flight) ok, reused in "),
+        "{}",
+        again.stderr
+    );
+}
