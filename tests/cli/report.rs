@@ -136,3 +136,95 @@ fn without_a_terminal_batch_prints_one_line_per_finished_study() {
         again.stderr
     );
 }
+
+/// The standard scenario with Knacke's `Cx` on the drag chute.
+fn sirac_with_cx(dir: &Path, cx: &str) -> String {
+    let text = fs::read_to_string(root().join("configs/sirac.json")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    doc["parachutes"][1]["opening_force_coefficient"] = serde_json::from_str(cx).unwrap();
+    let p = dir.join("sirac-cx.json");
+    fs::write(&p, serde_json::to_string(&doc).unwrap()).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn every_opening_with_a_cx_has_knackes_hand_estimate_beside_it() {
+    let dir = scratch("report-hand");
+    let scen = sirac_with_cx(&dir, "1.2");
+    let b = dir.join("b.json");
+    fs::write(&b, format!(r#"{{"scenario": {scen:?}, "studies": [{FLIGHT}]}}"#)).unwrap();
+    let out = dir.join("o");
+    let r = paradyn(&["batch", b.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let s = summary(&out);
+    let st = &s["studies"][0]["summary"];
+    let hc = st["hand_check"].as_array().unwrap();
+    assert_eq!(hc.len(), 1, "only the drag chute has a Cx: {hc:?}");
+    let h = &hc[0];
+    assert_eq!(h["parachute"], "drag");
+    let drag = &st["flight"]["parachutes"][1];
+    // Independent recomputation from the scenario and the fill-start conditions the flight
+    // reports. Mass at fill start: store 70 kg + packed drag chute 3.6 kg (the pilot chute is
+    // released by timer1). Density: ISA troposphere rho = 1.225·(1 − 2.25577e-5·h)^4.2559 at
+    // the fill-start height (the trajectory row before it is at most 0.01 s earlier: a few cm
+    // at V0 ≈ 66 m/s, 1e-5 relative). Filling law A = 1, B = 3 → n = 3.
+    let v0 = drag["fill_start_velocity"].as_f64().unwrap();
+    let tf = drag["fill_time"].as_f64().unwrap();
+    let hfs = drag["fill_start_altitude"].as_f64().unwrap();
+    let rho = 1.225 * (1.0 - 2.25577e-5 * hfs).powf(4.2559);
+    let cds = 0.75 * 40.5;
+    let a = 2.0 * 73.6 / (cds * rho * v0 * tf);
+    assert!((h["mass_kg"].as_f64().unwrap() - 73.6).abs() < 1e-9, "{h}");
+    assert!(
+        (h["ballistic_mass_ratio"].as_f64().unwrap() / a - 1.0).abs() < 1e-3,
+        "{h}: A {a}"
+    );
+    assert_eq!(h["n"], 3.0);
+    // Pflanz, n = 3: s*⁴ = A·3·4/5; X1 = s*³·(5/8)² if s* < 1, else (1 + 1/(4A))⁻².
+    let s_star = (a * 12.0 / 5.0).powf(0.25);
+    let x1 = if s_star < 1.0 {
+        s_star.powi(3) * (5.0f64 / 8.0).powi(2)
+    } else {
+        (1.0 + 1.0 / (4.0 * a)).powi(-2)
+    };
+    let hand = 1.2 * x1 * 0.5 * rho * v0 * v0 * cds;
+    assert!(
+        (h["hand_estimate_n"].as_f64().unwrap() / hand - 1.0).abs() < 1e-3,
+        "{h}: {hand}"
+    );
+    let peak = drag["peak_load"].as_f64().unwrap();
+    assert!((h["ratio"].as_f64().unwrap() - peak / h["hand_estimate_n"].as_f64().unwrap()).abs() < 1e-12);
+    let html = fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("Knacke&#39;s hand method"),
+        "the table is in the report"
+    );
+    assert!(out.join("data/flight-hand-check.csv").is_file());
+
+    // Without a Cx: no row, no table.
+    let b2 = dir.join("b2.json");
+    let sirac = root().join("configs/sirac.json");
+    fs::write(
+        &b2,
+        format!(r#"{{"scenario": {sirac:?}, "studies": [{FLIGHT}]}}"#),
+    )
+    .unwrap();
+    let r = paradyn(&[
+        "batch",
+        b2.to_str().unwrap(),
+        "--out",
+        dir.join("o2").to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(!dir.join("o2/data/flight-hand-check.csv").exists());
+
+    // A Cx that is not a positive number is bad input naming the field.
+    let bad = sirac_with_cx(&dir, "-1");
+    let r = paradyn(&["simulate", &bad]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("parachutes[1].opening_force_coefficient"),
+        "{}",
+        r.stderr
+    );
+}

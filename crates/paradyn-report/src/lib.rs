@@ -9,6 +9,7 @@
 //! [`report::build`].
 pub mod error;
 pub mod figure;
+pub mod pflanz;
 pub mod report;
 pub mod spec;
 pub mod stats;

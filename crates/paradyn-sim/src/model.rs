@@ -49,6 +49,9 @@ pub struct Parachute {
     pub k: f64,
     /// Filling constants A, B, C (eqs. 13, 14).
     pub filling: FillingConstants,
+    /// Knacke's infinite-mass opening-force coefficient `Cx`, if given (not used by the
+    /// flight; the batch report's hand-method check).
+    pub opening_force_coefficient: Option<f64>,
 }
 
 impl Parachute {
@@ -352,6 +355,20 @@ impl Model {
                     Dimension::Dimensionless,
                     &format!("{path}.added_mass_coefficient"),
                 )?,
+                opening_force_coefficient: match &p.opening_force_coefficient {
+                    None => None,
+                    Some(v) => {
+                        let path = format!("{path}.opening_force_coefficient");
+                        let x = q(v, Dimension::Dimensionless, &path)?;
+                        if !(x.is_finite() && x > 0.0) {
+                            return Err(Error::invalid(
+                                path,
+                                format!("must be a positive number (Knacke's Cx, typically 1 to 2), got {x}"),
+                            ));
+                        }
+                        Some(x)
+                    }
+                },
                 filling: FillingConstants {
                     a: q(
                         &p.filling.a,

@@ -86,6 +86,10 @@ pub struct Parachute {
     pub cd: Quantity,
     pub added_mass_coefficient: Quantity,
     pub filling: Filling,
+    /// Knacke's infinite-mass opening-force coefficient `Cx` (optional; only the batch
+    /// report's hand-method check uses it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub opening_force_coefficient: Option<Quantity>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -36,6 +36,23 @@ pub fn run(_batch: &Batch, st: &Study, spec: &FlightSpec, hooks: &Hooks<'_>) -> 
     out.tables.push(trajectory_table(n, traj));
     out.tables.push(events_table(n, s));
     out.tables.push(openings_table(n, s));
+    let (hand, hand_json) = hand_check(n, &model, s, &traj.rows);
+    if !hand.rows.is_empty() {
+        for (row, p) in hand.rows.iter().zip(hand_json.iter()) {
+            if let (Some(r), Some(name)) = (row.get(9).and_then(Cell::num), p["parachute"].as_str()) {
+                if !(0.5..=2.0).contains(&r) {
+                    out.findings.push(format!(
+                        "{name}: the simulated peak opening load is {} × Knacke's hand estimate Cx·X1·q·CdS: check the filling constants.",
+                        crate::table::fmt_num(r)
+                    ));
+                }
+            }
+        }
+        out.tables.push(hand);
+    }
+    if let Some(o) = out.summary.as_object_mut() {
+        o.insert("hand_check".into(), serde_json::Value::Array(hand_json));
+    }
     out.tables.push(stages_table(n, s));
     out.tables.push(limits_table(n, &eval));
     out.findings.push(format!(
@@ -142,6 +159,89 @@ fn openings_table(n: &str, s: &Summary) -> Table {
         ]);
     }
     t
+}
+
+/// Knacke's hand estimate of each opening load, `F = Cx·X1·q·CdS`, beside the simulated peak:
+/// `Cx` from the scenario (`opening_force_coefficient`; a canopy without it has no row), `X1`
+/// from Pflanz's method ([`crate::pflanz`]) with `A = 2m/(CdS·ρ·V0·t_f)` at the flight's
+/// fill-start conditions (system mass and density of the last trajectory row at or before the
+/// start of filling, `V0` and `t_f` from the summary) and the growth exponent of the filling law.
+fn hand_check(
+    n: &str,
+    model: &paradyn_sim::Model,
+    s: &Summary,
+    rows: &[Row],
+) -> (Table, Vec<serde_json::Value>) {
+    let mut t = Table::new(
+        format!("{n}-hand-check"),
+        "Opening loads against Knacke's hand method F = Cx·X1·q·CdS (X1 by Pflanz's method)",
+        &[
+            "parachute",
+            "Cx",
+            "growth_exponent_n",
+            "ballistic_mass_ratio_A",
+            "X1",
+            "dynamic_pressure_Pa",
+            "drag_area_m2",
+            "hand_estimate_N",
+            "simulated_peak_N",
+            "ratio_simulated_to_hand",
+            "check",
+        ],
+    );
+    let mut js = Vec::new();
+    for (p, c) in s.parachutes.iter().zip(&model.parachutes) {
+        let Some(cx) = c.opening_force_coefficient else {
+            continue;
+        };
+        let (Some(ts), Some(v0), Some(tf)) = (p.fill_start_time, p.fill_start_velocity, p.fill_time) else {
+            continue;
+        };
+        let Some(row) = rows.iter().rev().find(|r| r.time <= ts).or(rows.first()) else {
+            continue;
+        };
+        let cds = c.full_drag_area();
+        let nn = crate::pflanz::growth_exponent(c.filling.a, c.filling.b);
+        let a = crate::pflanz::ballistic_mass_ratio(row.mass, cds, row.density, v0, tf);
+        let x1 = crate::pflanz::x1(a, nn);
+        let q = 0.5 * row.density * v0 * v0;
+        let hand = x1.map(|x| cx * x * q * cds);
+        let ratio = match (p.peak_load, hand) {
+            (Some(f), Some(h)) if h > 0.0 => Some(f / h),
+            _ => None,
+        };
+        let check = match ratio {
+            Some(r) if (0.5..=2.0).contains(&r) => "ok (0.5 to 2)",
+            Some(_) => "check the filling constants",
+            None => "—",
+        };
+        t.rows.push(vec![
+            p.name.as_str().into(),
+            cx.into(),
+            nn.into(),
+            a.into(),
+            x1.into(),
+            q.into(),
+            cds.into(),
+            hand.into(),
+            p.peak_load.into(),
+            ratio.into(),
+            check.into(),
+        ]);
+        js.push(
+            json!({"parachute": p.name, "cx": cx, "n": nn, "ballistic_mass_ratio": a, "x1": x1,
+            "dynamic_pressure_pa": q, "density_kg_m3": row.density, "mass_kg": row.mass, "v0_m_s": v0,
+            "fill_time_s": tf, "drag_area_m2": cds, "hand_estimate_n": hand, "simulated_peak_n": p.peak_load,
+            "ratio": ratio, "check": check}),
+        );
+    }
+    t.note = Some(
+        "Pflanz: CdS grows as (t/t_f)^n with n = A·B + 2(1 − A), the slope of the filling law S* at full open; \
+         A = 2m/(CdS·ρ·V0·t_f) with the system mass and air density at the start of filling; a ratio outside 0.5 to 2 \
+         says the filling constants (or Cx) deserve a second look."
+            .into(),
+    );
+    (t, js)
 }
 
 fn stages_table(n: &str, s: &Summary) -> Table {
