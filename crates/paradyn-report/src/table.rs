@@ -90,6 +90,36 @@ pub fn fmt_num(x: f64) -> String {
     trim_zeros(&s).to_string()
 }
 
+/// A column name (`time_s`, `peak_load_drag_N`, `V0_m_s`) as a heading for reading: words
+/// with spaces and the unit in parentheses (`time (s)`, `peak load drag (N)`, `V0 (m/s)`). The
+/// CSV keeps the names.
+pub fn heading(col: &str) -> String {
+    // Longest suffixes first.
+    const UNITS: &[(&str, &str)] = &[
+        ("_kg_m3", "kg/m³"),
+        ("_m_s", "m/s"),
+        ("_m2", "m²"),
+        ("_kg", "kg"),
+        ("_deg", "deg"),
+        ("_Pa", "Pa"),
+        ("_kN", "kN"),
+        ("_N", "N"),
+        ("_ft", "ft"),
+        ("_%", "%"),
+        ("_g", "g"),
+        ("_s", "s"),
+        ("_m", "m"),
+    ];
+    for (suffix, unit) in UNITS {
+        if let Some(stem) = col.strip_suffix(suffix) {
+            if !stem.is_empty() {
+                return format!("{} ({unit})", stem.replace('_', " "));
+            }
+        }
+    }
+    col.replace('_', " ")
+}
+
 /// `9.000` → `9`, `0.9900` → `0.99`; integers unchanged.
 fn trim_zeros(s: &str) -> &str {
     if s.contains('.') {
@@ -178,7 +208,8 @@ impl Table {
                 self.rows.len()
             ));
         } else {
-            s.push_str(&format!("| {} |\n", self.columns.join(" | ")));
+            let heads: Vec<String> = self.columns.iter().map(|c| heading(c)).collect();
+            s.push_str(&format!("| {} |\n", heads.join(" | ")));
             s.push_str(&format!("|{}\n", "---|".repeat(self.columns.len())));
             for r in &self.rows {
                 let cells: Vec<String> = r.iter().map(|c| c.show().replace('|', "\\|")).collect();
@@ -208,7 +239,7 @@ impl Table {
         } else {
             s.push_str("<table><thead><tr>");
             for c in &self.columns {
-                s.push_str(&format!("<th>{}</th>", esc(c)));
+                s.push_str(&format!("<th>{}</th>", esc(&heading(c))));
             }
             s.push_str("</tr></thead><tbody>\n");
             for r in &self.rows {
@@ -264,6 +295,19 @@ mod tests {
         let back: Table = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
         assert_eq!(back, t);
         assert_eq!(t.column("x_m"), vec![1.5]);
+    }
+
+    #[test]
+    fn headings_are_words_with_units() {
+        assert_eq!(heading("time_s"), "time (s)");
+        assert_eq!(heading("V0_m_s"), "V0 (m/s)");
+        assert_eq!(heading("peak_load_drag_N"), "peak load drag (N)");
+        assert_eq!(heading("density_kg_m3"), "density (kg/m³)");
+        assert_eq!(heading("drag_area_m2"), "drag area (m²)");
+        assert_eq!(heading("difference_%"), "difference (%)");
+        assert_eq!(heading("not_fired_because"), "not fired because");
+        assert_eq!(heading("stage"), "stage");
+        assert_eq!(heading("peak_load_g"), "peak load (g)");
     }
 
     #[test]

@@ -130,6 +130,16 @@ fn derr(st: &Study) -> impl Fn(paradyn_design::DesignError) -> Error + '_ {
 
 /// Check a designer study's options without running it (for early input errors): the
 /// fields, and the counts (`scan_points`, `starts`, `max_iters`) before anything is allocated.
+/// The optimiser's objective in words.
+fn objective_words(o: Objective) -> &'static str {
+    match o {
+        Objective::MinAltitude => "minimum firing height",
+        Objective::CanopyArea => "total canopy area",
+        Objective::ImpactVelocity => "impact velocity",
+        Objective::OpeningLoad => "largest peak opening load",
+    }
+}
+
 pub fn validate(st: &Study, kind: &str, options: &Value) -> Result<()> {
     match kind {
         "min-altitude" => {
@@ -285,7 +295,11 @@ pub fn run(batch: &Batch, st: &Study, kind: &str, options: &Value, hooks: &Hooks
             let r = optimize(&st.model, &st.limits, &vars, objective, &o).map_err(derr(st))?;
             let mut t = Table::new(
                 format!("{}-variables", st.name),
-                format!("Optimum of {:?} ({})", r.objective, r.objective_unit),
+                format!(
+                    "Optimum of the {} ({})",
+                    objective_words(r.objective),
+                    r.objective_unit
+                ),
                 &[
                     "variable", "unit", "lower", "upper", "start", "optimum", "at_bound",
                 ],
@@ -303,8 +317,8 @@ pub fn run(batch: &Batch, st: &Study, kind: &str, options: &Value, hooks: &Hooks
             }
             let mut out = Output::default();
             out.findings.push(format!(
-                "Objective {:?}: {:.4} {} at the start, {:.4} {} at the optimum ({}); {} flights.",
-                r.objective,
+                "Objective, the {}: {:.4} {} at the start, {:.4} {} at the optimum ({}); {} flights.",
+                objective_words(r.objective),
                 r.start.objective,
                 r.objective_unit,
                 r.optimum.objective,
@@ -331,7 +345,7 @@ pub fn run(batch: &Batch, st: &Study, kind: &str, options: &Value, hooks: &Hooks
                         format!("{}-trace", st.name),
                         "Optimiser: best cost of the first start",
                         "iteration",
-                        &format!("cost (objective + penalty, {})", r.objective_unit),
+                        "cost: objective / objective at the start + penalty (dimensionless)",
                     )
                     .line("best cost", 0, trace),
                 );
@@ -421,7 +435,11 @@ fn search_output(_batch: &Batch, st: &Study, s: &SearchReport, what: &str, unit:
     );
     for c in &s.crossings {
         tc.rows.push(vec![
-            format!("{:?}", c.direction).into(),
+            (match c.direction {
+                paradyn_design::search::Direction::BecomesFeasible => "becomes feasible above",
+                paradyn_design::search::Direction::BecomesInfeasible => "becomes infeasible above",
+            })
+            .into(),
             c.lower.into(),
             c.upper.into(),
             c.feasible_value.into(),
