@@ -152,9 +152,21 @@ pub fn render(fig: &Figure) -> Result<String> {
     Ok(svg)
 }
 
-fn draw(fig: &Figure, root: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> {
+/// Height of one row of the legend strip (px).
+const LEGEND_ROW: i32 = 20;
+/// Legend entries per row of the strip.
+const LEGEND_PER_ROW: usize = 3;
+
+fn draw(fig: &Figure, whole: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> {
     let e = plot_err(&fig.name);
-    root.fill(&WHITE).map_err(&e)?;
+    whole.fill(&WHITE).map_err(&e)?;
+    // The legend goes in a strip under the chart, never over the data.
+    let labelled: Vec<&Series> = fig.series.iter().filter(|s| !s.label.is_empty()).collect();
+    let rows = labelled.len().div_ceil(LEGEND_PER_ROW) as i32;
+    let (w, h) = whole.dim_in_pixel();
+    let strip = if rows > 0 { rows * LEGEND_ROW + 8 } else { 0 };
+    let (root, legend) = whole.split_vertically(h as i32 - strip);
+    let root = &root;
     let xs = fig
         .series
         .iter()
@@ -193,7 +205,12 @@ fn draw(fig: &Figure, root: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> {
         .draw()
         .map_err(&e)?;
     let grey = RGBColor(110, 110, 110);
-    for r in &fig.x_rules {
+    // Labels of neighbouring verticals are staggered so they do not overlap.
+    let mut rules: Vec<&Rule> = fig.x_rules.iter().collect();
+    rules.sort_by(|a, b| a.at.total_cmp(&b.at));
+    let mut last_px = i32::MIN;
+    let mut level = 0;
+    for r in rules {
         chart
             .draw_series(DashedLineSeries::new(
                 vec![(r.at, y0), (r.at, y1)],
@@ -202,12 +219,19 @@ fn draw(fig: &Figure, root: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> {
                 grey.stroke_width(1),
             ))
             .map_err(&e)?;
+        let px = chart.backend_coord(&(r.at, y1)).0;
+        level = if px - last_px < 90 { (level + 1) % 4 } else { 0 };
+        last_px = px;
         chart
-            .draw_series(std::iter::once(Text::new(
-                r.label.clone(),
-                (r.at, y1),
-                ("sans-serif", 12).into_font().color(&grey),
-            )))
+            .plotting_area()
+            .draw(
+                &(EmptyElement::at((r.at, y1))
+                    + Text::new(
+                        r.label.clone(),
+                        (3, 2 + 14 * level),
+                        ("sans-serif", 12).into_font().color(&grey),
+                    )),
+            )
             .map_err(&e)?;
     }
     for r in &fig.y_rules {
@@ -228,7 +252,6 @@ fn draw(fig: &Figure, root: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> {
             )))
             .map_err(&e)?;
     }
-    let mut any_label = false;
     for s in &fig.series {
         let c = color(s.color);
         let pts: Vec<(f64, f64)> = s
@@ -262,28 +285,29 @@ fn draw(fig: &Figure, root: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> {
                     .map_err(&e)?
             }
         };
-        if !s.label.is_empty() {
-            any_label = true;
-            match s.style {
-                Style::Dots | Style::Markers => {
-                    anno.label(s.label.clone())
-                        .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
-                }
-                _ => {
-                    anno.label(s.label.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-                }
-            }
-        }
+        let _ = anno;
     }
-    if any_label {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 13))
-            .draw()
+    // The legend strip.
+    for (i, s) in labelled.iter().enumerate() {
+        let c = color(s.color);
+        let col = (i % LEGEND_PER_ROW) as i32;
+        let row = (i / LEGEND_PER_ROW) as i32;
+        let x = 84 + col * ((w as i32 - 96) / LEGEND_PER_ROW as i32);
+        let y = 4 + row * LEGEND_ROW + LEGEND_ROW / 2;
+        match s.style {
+            Style::Dots | Style::Markers => legend
+                .draw(&Circle::new((x + 10, y), 4, c.filled()))
+                .map_err(&e)?,
+            _ => legend
+                .draw(&PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)))
+                .map_err(&e)?,
+        }
+        legend
+            .draw(&Text::new(
+                s.label.clone(),
+                (x + 26, y - 7),
+                ("sans-serif", 13).into_font().color(&BLACK),
+            ))
             .map_err(&e)?;
     }
     Ok(())

@@ -340,7 +340,13 @@ h1{font-size:1.7em}h2{margin-top:2em;border-bottom:1px solid #ccc}\
 .table{overflow-x:auto}table{border-collapse:collapse;font-size:.85em;margin:.5em 0}th,td{border:1px solid #ccc;padding:2px 6px}th{background:#f3f3f3}\
 td.n{text-align:right;font-variant-numeric:tabular-nums}.caption{margin-bottom:0}.note{font-size:.85em;color:#555}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:.85em;color:#555}\
-.failed{background:#fee;border:1px solid #c33;padding:.5em}.method{font-size:.9em;color:#333;background:#f8f8f8;padding:.5em}";
+.failed{background:#fee;border:1px solid #c33;padding:.5em}.method{font-size:.9em;color:#333;background:#f8f8f8;padding:.5em}\
+.verdict{border:2px solid #888;padding:.3em 1em;margin:1em 0}.verdict.fail{border-color:#c33;background:#fff6f6}.verdict.pass{border-color:#393;background:#f5fff5}\
+.verdict h2{margin-top:.3em;border:none}td.fail{color:#c33;font-weight:bold}td.pass{color:#393;font-weight:bold}\
+@page{margin:12mm}\
+@media print{body{max-width:none;margin:0;padding:0;font-size:10pt}.table{overflow:visible}\
+table{width:100%;table-layout:fixed;font-size:7pt}th,td{overflow-wrap:anywhere;word-break:break-word;padding:1px 3px}\
+tr,figure,.verdict{break-inside:avoid}h2{break-after:avoid}figure svg{max-height:120mm;width:auto}}";
 
 /// Checks every inline figure has a size and drawn content, and records the result on <body>
 /// (`data-figures="ok"`, `data-figures-count`), for the headless-browser test.
@@ -348,7 +354,10 @@ const SCRIPT: &str = "(function(){var s=document.querySelectorAll('figure svg');
 for(var i=0;i<s.length;i++){var r=s[i].getBoundingClientRect();var k=s[i].querySelectorAll('path,polyline,line,circle,rect,text').length;\
 if(!(r.width>0&&r.height>0&&k>0)){bad++;s[i].setAttribute('data-drawn','no');}else{s[i].setAttribute('data-drawn','yes');}}\
 document.body.setAttribute('data-figures',bad===0?'ok':'bad');document.body.setAttribute('data-figures-count',String(s.length));\
-document.body.setAttribute('data-figures-bad',String(bad));})();";
+document.body.setAttribute('data-figures-bad',String(bad));\
+var v=document.querySelector('section');var h=v&&v.querySelector('h2');if(v&&h){var b=h.getBoundingClientRect();\
+document.body.setAttribute('data-first-section',v.id);document.body.setAttribute('data-first-section-heading-bottom',String(Math.ceil(b.bottom+window.scrollY)));\
+document.body.setAttribute('data-viewport',window.innerWidth+'x'+window.innerHeight);}})();";
 
 fn strip_xml_decl(svg: &str) -> &str {
     match svg.find("<svg") {
