@@ -208,7 +208,7 @@ fn draw(fig: &Figure, whole: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> 
     // Labels of neighbouring verticals are staggered so they do not overlap.
     let mut rules: Vec<&Rule> = fig.x_rules.iter().collect();
     rules.sort_by(|a, b| a.at.total_cmp(&b.at));
-    let mut last_px = i32::MIN;
+    let mut last_px: Option<i32> = None;
     let mut level = 0;
     for r in rules {
         chart
@@ -220,8 +220,11 @@ fn draw(fig: &Figure, whole: &DrawingArea<SVGBackend<'_>, Shift>) -> Result<()> 
             ))
             .map_err(&e)?;
         let px = chart.backend_coord(&(r.at, y1)).0;
-        level = if px - last_px < 90 { (level + 1) % 4 } else { 0 };
-        last_px = px;
+        level = match last_px {
+            Some(l) if px.saturating_sub(l) < 90 => (level + 1) % 4,
+            _ => 0,
+        };
+        last_px = Some(px);
         chart
             .plotting_area()
             .draw(
