@@ -234,7 +234,6 @@ pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
             batch,
             results,
             info,
-            &failed,
             &cmp_table,
             &svgs,
             &rep.figure_errors,
@@ -371,11 +370,11 @@ fn html(
     batch: &Batch,
     results: &[StudyResult],
     info: &RunInfo,
-    failed: &[&StudyResult],
     cmp: &Table,
     svgs: &[(String, String, String, String)],
     fig_errors: &[String],
 ) -> String {
+    let failed: Vec<&StudyResult> = results.iter().filter(|r| r.status == Status::Failed).collect();
     let mut s = String::new();
     s.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
     s.push_str(&format!(
@@ -405,7 +404,7 @@ fn html(
     ));
     if !failed.is_empty() || !fig_errors.is_empty() {
         s.push_str("<div class=\"failed\"><b>Failed:</b><ul>");
-        for r in failed {
+        for r in &failed {
             s.push_str(&format!(
                 "<li>{} ({}): {}</li>",
                 esc(&r.name),
