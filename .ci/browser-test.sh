@@ -72,7 +72,10 @@ fi
 FIRST="$(grep -o 'data-first-section="[^"]*"' "$DOM" | head -1 | sed 's/.*="//; s/"$//' || true)"
 BOTTOM="$(grep -o 'data-first-section-heading-bottom="[0-9]*"' "$DOM" | head -1 | tr -dc 0-9 || true)"
 VIEW="$(grep -o 'data-viewport="[0-9x]*"' "$DOM" | head -1 | sed 's/.*="//; s/"$//' || true)"
-if [ "$FIRST" = "verdict" ] && [ -n "$BOTTOM" ] && [ "$BOTTOM" -le 800 ]; then
+# The first screen: 800 px, or less when the headless window's viewport is smaller.
+SCREEN_H="${VIEW#*x}"
+if ! [ "${SCREEN_H:-x}" -eq "${SCREEN_H:-x}" ] 2>/dev/null || [ "$SCREEN_H" -gt 800 ]; then SCREEN_H=800; fi
+if [ "$FIRST" = "verdict" ] && [ -n "$BOTTOM" ] && [ "$BOTTOM" -le "$SCREEN_H" ]; then
   echo "browser-test: ok: the first section is the verdict, its heading ends at ${BOTTOM} px (viewport $VIEW)"
 else
   echo "browser-test: FAIL: the verdict is not on the first screen (first section '${FIRST:-none}', heading bottom ${BOTTOM:-?} px, viewport ${VIEW:-?})" >&2

@@ -113,11 +113,22 @@ pub fn heading(col: &str) -> String {
     for (suffix, unit) in UNITS {
         if let Some(stem) = col.strip_suffix(suffix) {
             if !stem.is_empty() {
-                return format!("{} ({unit})", stem.replace('_', " "));
+                return format!("{} ({unit})", words(stem));
             }
         }
     }
-    col.replace('_', " ")
+    words(col)
+}
+
+/// `min_height_change_for_1pct` → `min height change for 1 %`.
+fn words(stem: &str) -> String {
+    stem.split('_')
+        .map(|w| match w.strip_suffix("pct") {
+            Some(n) if !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()) => format!("{n} %"),
+            _ => w.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// `9.000` → `9`, `0.9900` → `0.99`; integers unchanged.
@@ -308,6 +319,10 @@ mod tests {
         assert_eq!(heading("not_fired_because"), "not fired because");
         assert_eq!(heading("stage"), "stage");
         assert_eq!(heading("peak_load_g"), "peak load (g)");
+        assert_eq!(
+            heading("min_height_change_for_1pct_m"),
+            "min height change for 1 % (m)"
+        );
     }
 
     #[test]
