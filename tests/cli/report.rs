@@ -34,6 +34,11 @@ fn a_limit_broken_at_the_nominal_design_is_fail_and_strict_exits_3() {
         "without --strict the verdict is recorded: {}",
         r.stderr
     );
+    let text = fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(
+        text.starts_with("{\n  \"verdict\": {"),
+        "the verdict tops summary.json"
+    );
     let v = &summary(&out)["verdict"];
     assert_eq!(v["result"], "FAIL");
     assert_eq!(v["requirements_met"], false);
