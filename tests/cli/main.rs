@@ -7,4 +7,5 @@ mod design;
 mod files;
 mod fit;
 mod hostile;
+mod report;
 mod simulate;

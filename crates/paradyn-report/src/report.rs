@@ -7,7 +7,8 @@ use serde_json::{json, Value};
 use crate::figure;
 use crate::spec::Batch;
 use crate::study::{Status, StudyResult};
-use crate::table::{esc, fmt_num, Table};
+use crate::table::{esc, Table};
+use crate::verdict::{self, Verdict};
 
 /// What the binary knows about the run, recorded so the report can be reproduced.
 #[derive(Debug, Clone)]
@@ -32,9 +33,11 @@ pub struct File {
 }
 
 /// Every file of a report.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Report {
     pub files: Vec<File>,
+    /// The first page: the answer of the review (also `verdict` in `summary.json`).
+    pub verdict: Verdict,
     /// Figures that could not be drawn (the report says so too).
     pub figure_errors: Vec<String>,
 }
@@ -81,9 +84,21 @@ fn method(kind: &str) -> Option<&'static str> {
     }
 }
 
+/// `summary.json`: the verdict first, then the rest (keys in order).
+#[derive(serde::Serialize)]
+struct Summary<'a> {
+    verdict: &'a Verdict,
+    #[serde(flatten)]
+    rest: Value,
+}
+
 /// Build every output file.
 pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
-    let mut rep = Report::default();
+    let mut rep = Report {
+        files: Vec::new(),
+        verdict: verdict::build(batch, results),
+        figure_errors: Vec::new(),
+    };
     let mut svgs: Vec<(String, String, String, String)> = Vec::new(); // (study, name, title/caption, svg)
     for r in results {
         for f in &r.figures {
@@ -159,7 +174,15 @@ pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
     });
     rep.files.push(File {
         name: "summary.json".into(),
-        contents: format!("{}\n", serde_json::to_string_pretty(&summary).unwrap_or_default()).into_bytes(),
+        contents: format!(
+            "{}\n",
+            serde_json::to_string_pretty(&Summary {
+                verdict: &rep.verdict,
+                rest: summary
+            })
+            .unwrap_or_default()
+        )
+        .into_bytes(),
     });
     rep.files.push(File {
         name: "inputs/batch.json".into(),
@@ -193,15 +216,24 @@ pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
     });
     rep.files.push(File {
         name: "report.md".into(),
-        contents: markdown(batch, results, info, &failed, &cmp_table, &rep.figure_errors).into_bytes(),
-    });
-    rep.files.push(File {
-        name: "report.html".into(),
-        contents: html(
+        contents: markdown(
+            &rep.verdict,
             batch,
             results,
             info,
             &failed,
+            &cmp_table,
+            &rep.figure_errors,
+        )
+        .into_bytes(),
+    });
+    rep.files.push(File {
+        name: "report.html".into(),
+        contents: html(
+            &rep.verdict,
+            batch,
+            results,
+            info,
             &cmp_table,
             &svgs,
             &rep.figure_errors,
@@ -212,41 +244,11 @@ pub fn build(batch: &Batch, results: &[StudyResult], info: &RunInfo) -> Report {
 }
 
 fn limits_text(batch: &Batch) -> Vec<String> {
-    let c = &batch.limits;
-    let mut v = Vec::new();
-    if let Some(l) = c.max_impact_velocity {
-        v.push(format!(
-            "impact velocity ≤ {l} m/s ({})",
-            c.impact_velocity.describe()
-        ));
-    }
-    for l in &c.max_opening_load {
-        v.push(format!(
-            "peak opening load of {} ≤ {} kN",
-            l.parachute,
-            fmt_num(l.limit / 1000.0)
-        ));
-    }
-    if let Some(l) = c.max_load_factor {
-        v.push(format!("load factor ≤ {l} g"));
-    }
-    if c.require_deployments {
-        v.push("every deployment fires and starts filling before impact".into());
-    }
-    if c.require_full_open {
-        v.push(if c.min_full_open_height > 0.0 {
-            format!(
-                "every canopy deployed and not released is fully open at or above {} m",
-                fmt_num(c.min_full_open_height)
-            )
-        } else {
-            "every canopy deployed and not released is fully open before impact".into()
-        });
-    }
-    v
+    verdict::limits_words(&batch.limits)
 }
 
 fn markdown(
+    verdict: &Verdict,
     batch: &Batch,
     results: &[StudyResult],
     info: &RunInfo,
@@ -255,6 +257,7 @@ fn markdown(
     fig_errors: &[String],
 ) -> String {
     let mut s = format!("# {}\n\n", batch.name);
+    s.push_str(&verdict.to_markdown());
     s.push_str(&format!(
         "paradyn {} — batch `{}`, base scenario `{}`. Inputs as run: `inputs/`.\n\n",
         info.tool_version, info.batch_path, info.scenario_path
@@ -336,7 +339,13 @@ h1{font-size:1.7em}h2{margin-top:2em;border-bottom:1px solid #ccc}\
 .table{overflow-x:auto}table{border-collapse:collapse;font-size:.85em;margin:.5em 0}th,td{border:1px solid #ccc;padding:2px 6px}th{background:#f3f3f3}\
 td.n{text-align:right;font-variant-numeric:tabular-nums}.caption{margin-bottom:0}.note{font-size:.85em;color:#555}\
 figure{margin:1em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}figcaption{font-size:.85em;color:#555}\
-.failed{background:#fee;border:1px solid #c33;padding:.5em}.method{font-size:.9em;color:#333;background:#f8f8f8;padding:.5em}";
+.failed{background:#fee;border:1px solid #c33;padding:.5em}.method{font-size:.9em;color:#333;background:#f8f8f8;padding:.5em}\
+.verdict{border:2px solid #888;padding:.3em 1em;margin:1em 0}.verdict.fail{border-color:#c33;background:#fff6f6}.verdict.pass{border-color:#393;background:#f5fff5}\
+.verdict h2{margin-top:.3em;border:none}td.fail{color:#c33;font-weight:bold}td.pass{color:#393;font-weight:bold}\
+@page{margin:12mm}\
+@media print{body{max-width:none;margin:0;padding:0;font-size:10pt}.table{overflow:visible}\
+table{width:100%;table-layout:fixed;font-size:7pt}th,td{overflow-wrap:anywhere;word-break:break-word;padding:1px 3px}\
+tr,figure,.verdict{break-inside:avoid}h2{break-after:avoid}figure svg{max-height:120mm;width:auto}}";
 
 /// Checks every inline figure has a size and drawn content, and records the result on <body>
 /// (`data-figures="ok"`, `data-figures-count`), for the headless-browser test.
@@ -344,7 +353,10 @@ const SCRIPT: &str = "(function(){var s=document.querySelectorAll('figure svg');
 for(var i=0;i<s.length;i++){var r=s[i].getBoundingClientRect();var k=s[i].querySelectorAll('path,polyline,line,circle,rect,text').length;\
 if(!(r.width>0&&r.height>0&&k>0)){bad++;s[i].setAttribute('data-drawn','no');}else{s[i].setAttribute('data-drawn','yes');}}\
 document.body.setAttribute('data-figures',bad===0?'ok':'bad');document.body.setAttribute('data-figures-count',String(s.length));\
-document.body.setAttribute('data-figures-bad',String(bad));})();";
+document.body.setAttribute('data-figures-bad',String(bad));\
+var v=document.querySelector('section');var h=v&&v.querySelector('h2');if(v&&h){var b=h.getBoundingClientRect();\
+document.body.setAttribute('data-first-section',v.id);document.body.setAttribute('data-first-section-heading-bottom',String(Math.ceil(b.bottom+window.scrollY)));\
+document.body.setAttribute('data-viewport',window.innerWidth+'x'+window.innerHeight);}})();";
 
 fn strip_xml_decl(svg: &str) -> &str {
     match svg.find("<svg") {
@@ -354,14 +366,15 @@ fn strip_xml_decl(svg: &str) -> &str {
 }
 
 fn html(
+    verdict: &Verdict,
     batch: &Batch,
     results: &[StudyResult],
     info: &RunInfo,
-    failed: &[&StudyResult],
     cmp: &Table,
     svgs: &[(String, String, String, String)],
     fig_errors: &[String],
 ) -> String {
+    let failed: Vec<&StudyResult> = results.iter().filter(|r| r.status == Status::Failed).collect();
     let mut s = String::new();
     s.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
     s.push_str(&format!(
@@ -369,6 +382,7 @@ fn html(
         esc(&batch.name)
     ));
     s.push_str(&format!("<h1>{}</h1>\n", esc(&batch.name)));
+    s.push_str(&verdict.to_html());
     s.push_str(&format!(
         "<p>paradyn {} — batch <code>{}</code>, base scenario <code>{}</code>. Inputs as run: <a href=\"inputs/manifest.json\">inputs/</a>; all numbers: <a href=\"summary.json\">summary.json</a>.</p>\n",
         esc(&info.tool_version),
@@ -390,7 +404,7 @@ fn html(
     ));
     if !failed.is_empty() || !fig_errors.is_empty() {
         s.push_str("<div class=\"failed\"><b>Failed:</b><ul>");
-        for r in failed {
+        for r in &failed {
             s.push_str(&format!(
                 "<li>{} ({}): {}</li>",
                 esc(&r.name),

@@ -60,16 +60,22 @@ pub struct Table {
 /// Tables longer than this are linked from the report, not printed in it.
 pub const MAX_INLINE_ROWS: usize = 40;
 
-/// A number for reading: about four significant digits, no exponent for usual magnitudes.
+/// A number for reading: about four significant digits, no exponent for usual magnitudes, and
+/// no trailing zeros (a count or a stage number prints as an integer: `36`, not `36.00`).
 pub fn fmt_num(x: f64) -> String {
     if !x.is_finite() {
         return "—".into();
     }
     let a = x.abs();
-    if a == 0.0 {
-        "0".into()
+    let s = if a == 0.0 {
+        return "0".into();
     } else if !(1e-3..1e6).contains(&a) {
-        format!("{x:.3e}")
+        let s = format!("{x:.3e}");
+        // 1.500e-4 → 1.5e-4
+        return match s.split_once('e') {
+            Some((m, e)) => format!("{}e{e}", trim_zeros(m)),
+            None => s,
+        };
     } else if a >= 1000.0 {
         format!("{x:.0}")
     } else if a >= 100.0 {
@@ -80,6 +86,57 @@ pub fn fmt_num(x: f64) -> String {
         format!("{x:.3}")
     } else {
         format!("{x:.4}")
+    };
+    trim_zeros(&s).to_string()
+}
+
+/// A column name (`time_s`, `peak_load_drag_N`, `V0_m_s`) as a heading for reading: words
+/// with spaces and the unit in parentheses (`time (s)`, `peak load drag (N)`, `V0 (m/s)`). The
+/// CSV keeps the names.
+pub fn heading(col: &str) -> String {
+    // Longest suffixes first.
+    const UNITS: &[(&str, &str)] = &[
+        ("_kg_m3", "kg/m³"),
+        ("_m_s", "m/s"),
+        ("_m2", "m²"),
+        ("_kg", "kg"),
+        ("_deg", "deg"),
+        ("_Pa", "Pa"),
+        ("_kN", "kN"),
+        ("_N", "N"),
+        ("_ft", "ft"),
+        ("_%", "%"),
+        ("_g", "g"),
+        ("_s", "s"),
+        ("_m", "m"),
+    ];
+    for (suffix, unit) in UNITS {
+        if let Some(stem) = col.strip_suffix(suffix) {
+            if !stem.is_empty() {
+                return format!("{} ({unit})", words(stem));
+            }
+        }
+    }
+    words(col)
+}
+
+/// `min_height_change_for_1pct` → `min height change for 1 %`.
+fn words(stem: &str) -> String {
+    stem.split('_')
+        .map(|w| match w.strip_suffix("pct") {
+            Some(n) if !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()) => format!("{n} %"),
+            _ => w.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `9.000` → `9`, `0.9900` → `0.99`; integers unchanged.
+fn trim_zeros(s: &str) -> &str {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        s
     }
 }
 
@@ -162,7 +219,8 @@ impl Table {
                 self.rows.len()
             ));
         } else {
-            s.push_str(&format!("| {} |\n", self.columns.join(" | ")));
+            let heads: Vec<String> = self.columns.iter().map(|c| heading(c)).collect();
+            s.push_str(&format!("| {} |\n", heads.join(" | ")));
             s.push_str(&format!("|{}\n", "---|".repeat(self.columns.len())));
             for r in &self.rows {
                 let cells: Vec<String> = r.iter().map(|c| c.show().replace('|', "\\|")).collect();
@@ -192,7 +250,7 @@ impl Table {
         } else {
             s.push_str("<table><thead><tr>");
             for c in &self.columns {
-                s.push_str(&format!("<th>{}</th>", esc(c)));
+                s.push_str(&format!("<th>{}</th>", esc(&heading(c))));
             }
             s.push_str("</tr></thead><tbody>\n");
             for r in &self.rows {
@@ -243,11 +301,28 @@ mod tests {
         t.rows.push(vec![Cell::from(1.5), Cell::from("a,b")]);
         t.rows.push(vec![Cell::from(f64::NAN), Cell::Empty]);
         assert_eq!(t.to_csv(), "x_m,label\n1.5,\"a,b\"\n,\n");
-        assert!(t.to_markdown().contains("| 1.500 | a,b |"));
+        assert!(t.to_markdown().contains("| 1.5 | a,b |"));
         assert!(t.to_html().contains("A &lt;table&gt;"));
         let back: Table = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
         assert_eq!(back, t);
         assert_eq!(t.column("x_m"), vec![1.5]);
+    }
+
+    #[test]
+    fn headings_are_words_with_units() {
+        assert_eq!(heading("time_s"), "time (s)");
+        assert_eq!(heading("V0_m_s"), "V0 (m/s)");
+        assert_eq!(heading("peak_load_drag_N"), "peak load drag (N)");
+        assert_eq!(heading("density_kg_m3"), "density (kg/m³)");
+        assert_eq!(heading("drag_area_m2"), "drag area (m²)");
+        assert_eq!(heading("difference_%"), "difference (%)");
+        assert_eq!(heading("not_fired_because"), "not fired because");
+        assert_eq!(heading("stage"), "stage");
+        assert_eq!(heading("peak_load_g"), "peak load (g)");
+        assert_eq!(
+            heading("min_height_change_for_1pct_m"),
+            "min height change for 1 % (m)"
+        );
     }
 
     #[test]
@@ -256,5 +331,14 @@ mod tests {
         assert_eq!(fmt_num(6.2271), "6.227");
         assert_eq!(fmt_num(0.18274), "0.1827");
         assert_eq!(fmt_num(f64::INFINITY), "—");
+        // Counts, stage numbers and round values print without trailing zeros.
+        assert_eq!(fmt_num(36.0), "36");
+        assert_eq!(fmt_num(1.0), "1");
+        assert_eq!(fmt_num(0.99), "0.99");
+        assert_eq!(fmt_num(95.0), "95");
+        assert_eq!(fmt_num(-2.5), "-2.5");
+        assert_eq!(fmt_num(1500.0), "1500");
+        assert_eq!(fmt_num(1.5e-4), "1.5e-4");
+        assert_eq!(fmt_num(2.0e7), "2e7");
     }
 }
