@@ -520,3 +520,434 @@ fn batch_limits_carry_the_full_open_constraints() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("limits.min_full_open_height"), "{}", r.stderr);
 }
+
+// ---- issue 11: the text output leads with the answer; traps are errors ----
+
+const MIN_ALT: [&str; 7] = [
+    "design",
+    SIRAC,
+    "--min-altitude",
+    "--max-impact-velocity",
+    "7 m/s",
+    "--max-opening-load",
+    "drag=45 kN",
+];
+
+/// The line number (0-based) of the first line containing `what`.
+fn line_of(text: &str, what: &str) -> usize {
+    text.lines()
+        .position(|l| l.contains(what))
+        .unwrap_or_else(|| panic!("no line with {what:?} in\n{text}"))
+}
+
+#[test]
+fn design_default_text_is_short_and_leads_with_the_answer() {
+    let r = paradyn(&MIN_ALT).ok();
+    let t = &r.stdout;
+    assert!(t.lines().count() <= 30, "{} lines:\n{t}", t.lines().count());
+    assert!(line_of(t, "minimum altitude:") < 6, "{t}");
+    assert!(line_of(t, "binding constraint:") < 8, "{t}");
+    assert!(t.contains("margin at the scenario's value"), "{t}");
+    assert!(t.contains("Constraints at the answer:"), "{t}");
+    assert!(t.contains("Flight at the answer"), "{t}");
+    assert!(!t.contains("Scan ("), "the scan belongs to --verbose:\n{t}");
+    assert!(
+        !t.contains("Solver:"),
+        "the full flight belongs to --verbose:\n{t}"
+    );
+}
+
+#[test]
+fn design_verbose_adds_the_scan_and_the_full_flight() {
+    let mut a = MIN_ALT.to_vec();
+    a.push("--verbose");
+    let t = paradyn(&a).ok().stdout;
+    assert!(t.contains("Scan ("), "{t}");
+    assert!(t.contains("Solver:"), "{t}");
+    assert!(t.contains("Constraints at the scenario's value"), "{t}");
+    assert!(t.lines().count() > 60, "{t}");
+}
+
+#[test]
+fn design_quiet_prints_only_the_answer_on_one_line() {
+    let mut a = MIN_ALT.to_vec();
+    a.push("--quiet");
+    let t = paradyn(&a).ok().stdout;
+    assert_eq!(t.lines().count(), 1, "{t}");
+    let (v, unit) = t.trim().split_once(' ').unwrap();
+    assert_eq!(unit, "m");
+    let mut j = MIN_ALT.to_vec();
+    j.extend(["--format", "json"]);
+    let h = paradyn(&j).ok().json()["min_altitude"].as_f64().unwrap();
+    assert!((v.parse::<f64>().unwrap() - h).abs() < 5e-4, "{v} vs {h}");
+    // Infeasible: one word on stdout, exit 3.
+    let r = paradyn(&[
+        "design",
+        SIRAC,
+        "--min-altitude",
+        "--max-impact-velocity",
+        "2 m/s",
+        "-q",
+    ]);
+    assert_eq!(r.code, 3);
+    assert_eq!(r.stdout, "infeasible\n");
+}
+
+#[test]
+fn design_quiet_and_verbose_are_refused_with_json_or_together() {
+    for extra in [
+        &["--quiet", "--format", "json"][..],
+        &["--verbose", "--format", "json"],
+        &["-q", "-v"],
+    ] {
+        let mut a = MIN_ALT.to_vec();
+        a.extend(extra);
+        let r = paradyn(&a);
+        assert_eq!(r.code, 2, "{extra:?}: {}", r.stderr);
+        assert!(r.stdout.is_empty());
+    }
+}
+
+#[test]
+fn design_text_outputs_match_their_snapshots() {
+    let min_alt = paradyn(&MIN_ALT).ok().stdout;
+    insta::assert_snapshot!("design_min_altitude", min_alt);
+    let latest = paradyn(&[
+        "design",
+        SIRAC,
+        "--latest-opening",
+        "rocket",
+        "--max-impact-velocity",
+        "7 m/s",
+    ])
+    .ok()
+    .stdout;
+    insta::assert_snapshot!("design_latest_opening", latest);
+    let sens = paradyn(&[
+        "design",
+        SIRAC,
+        "--sensitivity",
+        "sequence.timer1.trigger.time",
+        "--sensitivity",
+        "parachutes.drag.area",
+        "--max-impact-velocity",
+        "7 m/s",
+    ])
+    .ok()
+    .stdout;
+    insta::assert_snapshot!("design_sensitivity", sens);
+    let opt = paradyn(&[
+        "design",
+        SIRAC,
+        "--optimize",
+        "--minimize",
+        "impact-velocity",
+        "--vary",
+        "parachutes.drag.area=30 m2..80 m2",
+        "--starts",
+        "2",
+        "--max-iters",
+        "40",
+        "--max-opening-load",
+        "drag=45 kN",
+    ])
+    .ok()
+    .stdout;
+    assert!(opt.lines().count() <= 30, "{opt}");
+    insta::assert_snapshot!("design_optimize", opt);
+}
+
+#[test]
+fn design_optimizer_says_in_words_why_it_stopped() {
+    let base = [
+        "design",
+        SIRAC,
+        "--optimize",
+        "--minimize",
+        "impact-velocity",
+        "--vary",
+        "parachutes.drag.area=30 m2..80 m2",
+        "--starts",
+        "1",
+    ];
+    for (iters, words) in [
+        ("1", "reached the iteration limit of 1"),
+        ("300", "converged: the simplex cost spread fell below"),
+    ] {
+        let mut a = base.to_vec();
+        a.extend(["--max-iters", iters, "--verbose"]);
+        let t = paradyn(&a).ok().stdout;
+        assert!(!t.contains("Terminated") && !t.contains("SolverConverged"), "{t}");
+        assert!(t.contains(words), "{iters}: {t}");
+        let mut j = base.to_vec();
+        j.extend(["--max-iters", iters, "--format", "json"]);
+        let js = paradyn(&j).ok().json();
+        let why = js["starts"][0]["termination"].as_str().unwrap();
+        assert!(why.contains(words), "{why}");
+    }
+}
+
+#[test]
+fn design_flags_of_another_mode_are_errors_naming_flag_and_mode() {
+    let cases: &[(&[&str], &str, &str)] = &[
+        (
+            &["--min-altitude", "--vary", "parachutes.drag.area=30 m2..80 m2"],
+            "--vary",
+            "--min-altitude",
+        ),
+        (
+            &["--min-altitude", "--minimize", "canopy-area"],
+            "--minimize",
+            "--min-altitude",
+        ),
+        (
+            &["--min-altitude", "--range", "0 s..2 s"],
+            "--range",
+            "--min-altitude",
+        ),
+        (&["--min-altitude", "--starts", "2"], "--starts", "--min-altitude"),
+        (
+            &["--min-altitude", "--max-iters", "2"],
+            "--max-iters",
+            "--min-altitude",
+        ),
+        (&["--min-altitude", "--seed", "2"], "--seed", "--min-altitude"),
+        (
+            &["--min-altitude", "--fixed-canopy-mass"],
+            "--fixed-canopy-mass",
+            "--min-altitude",
+        ),
+        (
+            &["--min-altitude", "--sensitivity-step", "0.02"],
+            "--sensitivity-step",
+            "--min-altitude",
+        ),
+        (
+            &["--min-altitude", "--altitude", "400 m"],
+            "--altitude",
+            "--min-altitude",
+        ),
+        (
+            &["--latest-opening", "rocket", "--altitude-range", "10 m..900 m"],
+            "--altitude-range",
+            "--latest-opening",
+        ),
+        (
+            &[
+                "--optimize",
+                "--minimize",
+                "canopy-area",
+                "--vary",
+                "parachutes.drag.area=30 m2..80 m2",
+                "--scan-points",
+                "9",
+            ],
+            "--scan-points",
+            "--optimize",
+        ),
+        (
+            &[
+                "--optimize",
+                "--minimize",
+                "canopy-area",
+                "--vary",
+                "parachutes.drag.area=30 m2..80 m2",
+                "--range",
+                "0 s..2 s",
+            ],
+            "--range",
+            "--optimize",
+        ),
+        (
+            &["--sensitivity", "store.mass", "--tolerance", "1 cm"],
+            "--tolerance",
+            "--sensitivity",
+        ),
+        (
+            &["--sensitivity", "store.mass", "--max-flights", "100"],
+            "--max-flights",
+            "--sensitivity",
+        ),
+        (
+            &["--sensitivity", "store.mass", "--scan-resolution", "1 m"],
+            "--scan-resolution",
+            "--sensitivity",
+        ),
+    ];
+    let dir = scratch("mode-flags");
+    for (args, flag, mode) in cases {
+        let out = dir.join("out");
+        let out = out.to_str().unwrap();
+        let mut a = vec!["design", SIRAC];
+        a.extend(*args);
+        a.extend(["--out", out]);
+        let r = paradyn(&a);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(
+            r.stderr.contains(&format!("{flag} does not apply to {mode}")),
+            "{args:?}: {}",
+            r.stderr
+        );
+        assert!(r.stdout.is_empty());
+        assert!(
+            std::fs::read_dir(&dir).unwrap().next().is_none(),
+            "{args:?} wrote files"
+        );
+    }
+}
+
+#[test]
+fn design_sensitivity_takes_one_path_per_flag() {
+    // The old shape swallowed the config as a path; now it is a usage error.
+    let r = paradyn(&[
+        "design",
+        "--sensitivity",
+        "store.mass",
+        "parachutes.drag.area",
+        SIRAC,
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    // Repeated flags give one row each, in order.
+    let j = paradyn(&[
+        "design",
+        SIRAC,
+        "--sensitivity",
+        "store.mass",
+        "--sensitivity",
+        "parachutes.drag.area",
+        "--max-impact-velocity",
+        "7 m/s",
+        "--format",
+        "json",
+    ])
+    .ok()
+    .json();
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["path"], "store.mass");
+    assert_eq!(rows[1]["path"], "parachutes.drag.area");
+    let help = paradyn(&["design", "--help"]).ok().stdout;
+    assert!(help.contains("One path per flag; repeat the flag"), "{help}");
+}
+
+#[test]
+fn design_latest_opening_outside_the_range_says_so() {
+    // The scenario's rocket delay is 3 s; the range 0..2 s does not contain it.
+    let r = paradyn(&[
+        "design",
+        SIRAC,
+        "--latest-opening",
+        "rocket",
+        "--max-impact-velocity",
+        "7 m/s",
+        "--range",
+        "0 s..2 s",
+    ])
+    .ok();
+    let t = &r.stdout;
+    assert!(
+        t.contains("scenario's value 3.000 s: outside the searched range 0..2 s"),
+        "{t}"
+    );
+    assert!(!t.contains("infeasible side"), "{t}");
+    // Inside the range the margin is still reported.
+    let r = paradyn(&[
+        "design",
+        SIRAC,
+        "--latest-opening",
+        "rocket",
+        "--max-impact-velocity",
+        "7 m/s",
+    ])
+    .ok();
+    assert!(
+        r.stdout.contains("margin at the scenario's value (3.000 s)"),
+        "{}",
+        r.stdout
+    );
+    assert!(!r.stdout.contains("outside the searched range"), "{}", r.stdout);
+}
+
+#[test]
+fn design_altitude_sets_the_release_height_of_the_other_modes() {
+    let r = paradyn(&[
+        "design",
+        SIRAC,
+        "--latest-opening",
+        "rocket",
+        "--max-impact-velocity",
+        "7 m/s",
+        "--altitude",
+        "2000 ft",
+        "--format",
+        "json",
+    ])
+    .ok();
+    let j = r.json();
+    // 2000 ft = 609.6 m exactly.
+    assert!((j["summary"]["release_altitude"].as_f64().unwrap() - 609.6).abs() < 1e-9);
+    assert!((j["at_scenario"].is_object()));
+    let bad = paradyn(&[
+        "design",
+        SIRAC,
+        "--latest-opening",
+        "rocket",
+        "--altitude",
+        "400 s",
+    ]);
+    assert_eq!(bad.code, 2);
+    assert!(bad.stderr.contains("--altitude"), "{}", bad.stderr);
+}
+
+#[test]
+fn an_unknown_unit_lists_the_accepted_units_of_its_dimension() {
+    let r = paradyn(&[
+        "design",
+        SIRAC,
+        "--min-altitude",
+        "--max-impact-velocity",
+        "7 furlongs/s",
+    ]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("--max-impact-velocity"), "{}", r.stderr);
+    assert!(r.stderr.contains("unknown unit"), "{}", r.stderr);
+    for u in ["m/s", "km/h", "ft/s"] {
+        assert!(r.stderr.contains(u), "{u}: {}", r.stderr);
+    }
+}
+
+#[test]
+fn completions_for_bash_zsh_fish_and_version() {
+    for shell in ["bash", "zsh", "fish"] {
+        let r = paradyn(&["completions", shell]).ok();
+        assert!(r.stdout.contains("paradyn"), "{shell}");
+        assert!(
+            r.stdout.contains("min-altitude"),
+            "{shell}: design flags are completed"
+        );
+        assert!(r.stdout.contains("sensitivity"), "{shell}");
+    }
+    let r = paradyn(&["completions", "tcsh"]);
+    assert_eq!(r.code, 2);
+    let v = paradyn(&["--version"]).ok();
+    assert_eq!(v.stdout.trim(), format!("paradyn {}", env!("CARGO_PKG_VERSION")));
+}
+
+#[test]
+fn batch_has_no_altitude_flag_and_the_readme_points_to_set() {
+    let dir = scratch("batch-altitude");
+    let out = dir.join("out");
+    let r = paradyn(&[
+        "batch",
+        "configs/sirac-review.json",
+        "--altitude",
+        "400 m",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--altitude"), "{}", r.stderr);
+    assert!(!out.exists());
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    assert!(readme.contains(r#"`"set": {"release.altitude": "400 m"}`"#));
+}

@@ -12,7 +12,9 @@
 use std::sync::{Arc, Mutex};
 
 use argmin::core::observers::{Observe, ObserverMode};
-use argmin::core::{CostFunction, Error as ArgminError, Executor, IterState, State, KV};
+use argmin::core::{
+    CostFunction, Error as ArgminError, Executor, IterState, State, TerminationReason, TerminationStatus, KV,
+};
 use argmin::solver::neldermead::NelderMead;
 use paradyn_sim::model::{Model, Param};
 use paradyn_sim::{fly_summary, Summary};
@@ -212,6 +214,8 @@ pub struct StartReport {
     pub best_feasible: bool,
     pub iterations: u64,
     pub evaluations: usize,
+    /// Why this start stopped, in words (e.g. "converged: the simplex cost spread fell below
+    /// 1e-06", "reached the iteration limit of 150").
     pub termination: String,
 }
 
@@ -758,7 +762,11 @@ fn run_start(
     let best_u = state.get_best_param().cloned().unwrap_or_else(|| u0.to_vec());
     let iterations = state.get_iter();
     let best_cost = state.get_best_cost();
-    let termination = format!("{:?}", state.get_termination_status());
+    let termination = termination_words(
+        state.get_termination_status(),
+        options.sd_tolerance,
+        options.max_iters,
+    );
     let log = res
         .problem
         .problem
@@ -784,6 +792,25 @@ fn run_start(
         log,
         trace,
     })
+}
+
+/// Why a Nelder–Mead start stopped, in words (never Rust debug text).
+fn termination_words(status: &TerminationStatus, sd_tolerance: f64, max_iters: u64) -> String {
+    match status {
+        TerminationStatus::NotTerminated => "stopped without a reason from the solver".into(),
+        TerminationStatus::Terminated(r) => match r {
+            TerminationReason::SolverConverged => {
+                format!("converged: the simplex cost spread fell below {sd_tolerance:e}")
+            }
+            TerminationReason::MaxItersReached => {
+                format!("reached the iteration limit of {max_iters} before converging")
+            }
+            TerminationReason::TargetCostReached => "reached the target cost".into(),
+            TerminationReason::Interrupt => "interrupted".into(),
+            TerminationReason::Timeout => "ran out of time".into(),
+            TerminationReason::SolverExit(why) => format!("the solver stopped: {why}"),
+        },
+    }
 }
 
 #[cfg(test)]

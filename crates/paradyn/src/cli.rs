@@ -25,4 +25,10 @@ pub enum Command {
     Batch(crate::cmd::batch::BatchCommand),
     /// Fit the filling constants A, B, C to wind-tunnel records (CSV).
     Fit(crate::cmd::fit::FitCommand),
+    /// Print a shell completion script, e.g. `paradyn completions bash > ~/.local/share/bash-completion/completions/paradyn`.
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
 }

@@ -22,7 +22,7 @@ use paradyn_sim::units::Dimension;
 use crate::cmd::simulate::text_summary;
 use crate::error::{CliError, Result};
 use crate::output::{self, Format, OutDir};
-use crate::scenario_file::load;
+use crate::scenario_file::{cli_quantity, load};
 
 /// Design the sequence: minimum firing height, latest opening, optimisation, sensitivities.
 ///
@@ -53,9 +53,23 @@ pub struct DesignCommand {
     #[arg(long)]
     pub optimize: bool,
     /// Central-difference derivatives of the minimum firing height, impact velocity and
-    /// largest peak opening load with respect to each PATH.
-    #[arg(long, value_name = "PATH", num_args = 1..)]
+    /// largest peak opening load with respect to PATH. One path per flag; repeat the flag for
+    /// more: --sensitivity parachutes.drag.area --sensitivity store.mass.
+    #[arg(long, value_name = "PATH", num_args = 1, action = clap::ArgAction::Append)]
     pub sensitivity: Vec<String>,
+    /// Release altitude above ground, e.g. "400 m", as simulate --altitude: for
+    /// --latest-opening, --optimize and --sensitivity (--min-altitude searches the release
+    /// height itself: use --altitude-range).
+    #[arg(long, value_name = "HEIGHT")]
+    pub altitude: Option<String>,
+    /// Text output: also the constraints at the scenario's value, the feasibility changes, the
+    /// scan, the optimiser's starts and the full flight at the answer.
+    #[arg(long, short = 'v', conflicts_with = "quiet")]
+    pub verbose: bool,
+    /// Text output: only the answer, on one line (for scripts; one line per path for
+    /// --sensitivity).
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 
     /// Largest impact velocity, e.g. "7 m/s" (kind: --impact-velocity).
     #[arg(long, value_name = "SPEED")]
@@ -110,18 +124,19 @@ pub struct DesignCommand {
     /// Keep canopy masses when their areas vary (default: the mass scales with the area).
     #[arg(long)]
     pub fixed_canopy_mass: bool,
-    /// Nelder–Mead starts (1 to 1000): the scenario's design, then Halton points.
-    #[arg(long, default_value_t = 6)]
-    pub starts: usize,
-    /// Nelder–Mead iterations per start (1 to 1000000).
-    #[arg(long, default_value_t = 150)]
-    pub max_iters: u64,
-    /// Offset into the Halton sequence of starts.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Relative central-difference step of --sensitivity (an absolute step in SI when the value is 0).
-    #[arg(long, default_value_t = 0.01)]
-    pub sensitivity_step: f64,
+    /// Nelder–Mead starts (1 to 1000): the scenario's design, then Halton points [default: 6].
+    #[arg(long, value_name = "N")]
+    pub starts: Option<usize>,
+    /// Nelder–Mead iterations per start (1 to 1000000) [default: 150].
+    #[arg(long, value_name = "N")]
+    pub max_iters: Option<u64>,
+    /// Offset into the Halton sequence of starts [default: 0].
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Relative central-difference step of --sensitivity (an absolute step in SI when the
+    /// value is 0) [default: 0.01].
+    #[arg(long, value_name = "STEP")]
+    pub sensitivity_step: Option<f64>,
 
     /// Write result.json and scan.csv (searches) or trace.csv (optimiser) into this new or
     /// empty directory (atomically).
@@ -201,8 +216,106 @@ fn json<T: serde::Serialize>(v: &T) -> Result<String> {
     serde_json::to_string_pretty(v).map_err(|e| CliError::failed(e.to_string()))
 }
 
+/// The chosen mode's flag.
+fn mode(c: &DesignCommand) -> &'static str {
+    if c.min_altitude {
+        "--min-altitude"
+    } else if c.latest_opening.is_some() {
+        "--latest-opening"
+    } else if c.optimize {
+        "--optimize"
+    } else {
+        "--sensitivity"
+    }
+}
+
+/// A flag given for a mode that does not use it is an input error, never ignored.
+fn check_mode_flags(c: &DesignCommand) -> Result<()> {
+    const SEARCHES: &[&str] = &["--min-altitude", "--latest-opening"];
+    const OPT: &[&str] = &["--optimize"];
+    let flags: [(&str, bool, &[&str]); 14] = [
+        (
+            "--altitude",
+            c.altitude.is_some(),
+            &["--latest-opening", "--optimize", "--sensitivity"],
+        ),
+        (
+            "--altitude-range",
+            c.altitude_range.is_some(),
+            &["--min-altitude", "--optimize", "--sensitivity"],
+        ),
+        ("--range", c.range.is_some(), &["--latest-opening"]),
+        (
+            "--tolerance",
+            c.tolerance.is_some(),
+            &["--min-altitude", "--latest-opening", "--optimize"],
+        ),
+        ("--scan-points", c.scan_points.is_some(), SEARCHES),
+        ("--scan-resolution", c.scan_resolution.is_some(), SEARCHES),
+        ("--max-flights", c.max_flights.is_some(), SEARCHES),
+        ("--minimize", c.minimize.is_some(), OPT),
+        ("--vary", !c.vary.is_empty(), OPT),
+        ("--fixed-canopy-mass", c.fixed_canopy_mass, OPT),
+        ("--starts", c.starts.is_some(), OPT),
+        ("--max-iters", c.max_iters.is_some(), OPT),
+        ("--seed", c.seed.is_some(), OPT),
+        (
+            "--sensitivity-step",
+            c.sensitivity_step.is_some(),
+            &["--sensitivity"],
+        ),
+    ];
+    let m = mode(c);
+    for (flag, given, modes) in flags {
+        if given && !modes.contains(&m) {
+            return Err(CliError::input(format!(
+                "{flag} does not apply to {m} (it is used only by {})",
+                modes.join(", ")
+            )));
+        }
+    }
+    if c.format == Format::Json {
+        for (flag, given) in [("--verbose", c.verbose), ("--quiet", c.quiet)] {
+            if given {
+                return Err(CliError::input(format!(
+                    "{flag} applies to the text output only, not to --format json (which is always complete)"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// How much text to print.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Detail {
+    Quiet,
+    Normal,
+    Verbose,
+}
+
+impl DesignCommand {
+    fn detail(&self) -> Detail {
+        if self.quiet {
+            Detail::Quiet
+        } else if self.verbose {
+            Detail::Verbose
+        } else {
+            Detail::Normal
+        }
+    }
+}
+
 pub fn run(c: &DesignCommand) -> Result<ExitCode> {
-    let sc = load(&c.config, &c.set)?;
+    check_mode_flags(c)?;
+    let mut sc = load(&c.config, &c.set)?;
+    if let Some(a) = &c.altitude {
+        let h = cli_quantity("--altitude", a, Dimension::Length)?;
+        sc.model
+            .set(paradyn_sim::Param::ReleaseAltitude, h)
+            .map_err(|e| CliError::input(format!("--altitude: {e}")))?;
+    }
+    let detail = c.detail();
     let path = sc.path.clone();
     let section = match sc.doc.get("design") {
         Some(v) if !v.is_null() => DesignSection::from_value(v, &sc.model).map_err(|e| lib_err(&path, e))?,
@@ -288,6 +401,7 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
                 &r.search,
                 &cons,
                 &sc.model,
+                detail,
             ))?,
         }
         return finish(
@@ -355,6 +469,7 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
                 &r.search,
                 &cons,
                 &sc.model,
+                detail,
             ))?,
         }
         return finish(
@@ -386,12 +501,13 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
             ObjectiveArg::ImpactVelocity => Objective::ImpactVelocity,
             ObjectiveArg::OpeningLoad => Objective::OpeningLoad,
         };
+        let d = OptimizeOptions::default();
         let mut o = OptimizeOptions {
-            starts: c.starts,
-            max_iters: c.max_iters,
-            seed: c.seed,
+            starts: c.starts.unwrap_or(d.starts),
+            max_iters: c.max_iters.unwrap_or(d.max_iters),
+            seed: c.seed.unwrap_or(d.seed),
             fixed_canopy_mass: c.fixed_canopy_mass,
-            ..OptimizeOptions::default()
+            ..d
         };
         if let Some(r) = c.altitude_range.as_deref() {
             let r = parse_range(r, Dimension::Length, "--altitude-range").map_err(input)?;
@@ -415,7 +531,7 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
         }
         match c.format {
             Format::Json => output::print(&format!("{js}\n"))?,
-            Format::Text => output::print(&optimize_text(&name, &r, &cons))?,
+            Format::Text => output::print(&optimize_text(&name, &r, &cons, detail))?,
         }
         return finish(
             r.feasible,
@@ -434,9 +550,10 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
                 .map_err(|e| CliError::input(format!("--sensitivity {p}: {e}")))
         })
         .collect::<Result<Vec<_>>>()?;
+    let d = SensitivityOptions::default();
     let mut o = SensitivityOptions {
-        relative_step: c.sensitivity_step,
-        ..SensitivityOptions::default()
+        relative_step: c.sensitivity_step.unwrap_or(d.relative_step),
+        ..d
     };
     if let Some(r) = c.altitude_range.as_deref() {
         o.min_altitude.range = parse_range(r, Dimension::Length, "--altitude-range").map_err(input)?;
@@ -451,6 +568,20 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
     }
     match c.format {
         Format::Json => output::print(&format!("{js}\n"))?,
+        Format::Text if detail == Detail::Quiet => {
+            let mut s = String::new();
+            for row in &r.rows {
+                let _ = writeln!(
+                    s,
+                    "{} {} {} {}",
+                    row.path,
+                    row.d_min_altitude.map_or("—".into(), |d| format!("{d:.6e}")),
+                    format_args!("{:.6e}", row.d_impact_velocity),
+                    format_args!("{:.6e}", row.d_peak_load),
+                );
+            }
+            output::print(&s)?;
+        }
         Format::Text => {
             let mut s = String::new();
             let _ = writeln!(
@@ -572,6 +703,49 @@ fn constraint_row(v: &ConstraintValue) -> String {
     )
 }
 
+/// A short flight summary for the default text output: impact and each canopy's opening.
+fn short_flight(o: &mut String, title: &str, s: &paradyn_sim::Summary) {
+    let i = &s.impact;
+    let _ = writeln!(
+        o,
+        "\n{title} (release {:.1} m): impact at {:.3} s, {:.3} m/s ground-relative ({:.3} m/s descent), range {:.1} m",
+        s.release_altitude, i.time, i.velocity, i.descent_rate, i.range
+    );
+    let _ = writeln!(
+        o,
+        "  {:<10} {:>13} {:>10} {:>13} {:>18}",
+        "parachute", "fill start s", "V0 m/s", "peak load N", "fully open at m"
+    );
+    let opt = |v: Option<f64>, p: usize| v.map_or("—".to_string(), |x| format!("{x:.p$}"));
+    for p in &s.parachutes {
+        let _ = writeln!(
+            o,
+            "  {:<10} {:>13} {:>10} {:>13} {:>18}",
+            p.name,
+            opt(p.fill_start_time, 3),
+            opt(p.fill_start_velocity, 2),
+            opt(p.peak_load, 0),
+            match (p.full_open_time, p.full_open_altitude) {
+                (Some(_), Some(h)) => format!("{h:.1}"),
+                _ if p.fill_start_time.is_some() => "not before impact".into(),
+                _ => "—".into(),
+            }
+        );
+    }
+    let _ = writeln!(
+        o,
+        "  peak load factor {:.2} g at {:.3} s",
+        s.peak_load_factor, s.peak_load_factor_time
+    );
+}
+
+/// Whether the scenario's own value lies outside the searched range.
+fn outside_range(r: &SearchReport) -> bool {
+    let (lo, hi) = r.range;
+    r.scenario_value < lo.min(hi) || r.scenario_value > lo.max(hi)
+}
+
+#[allow(clippy::too_many_arguments)]
 fn search_text(
     title: &str,
     what: &str,
@@ -579,17 +753,24 @@ fn search_text(
     r: &SearchReport,
     cons: &Constraints,
     model: &paradyn_sim::Model,
+    detail: Detail,
 ) -> String {
     let mut o = String::new();
     let u = r.unit;
+    if detail == Detail::Quiet {
+        match value {
+            Some(v) => {
+                let _ = writeln!(o, "{v:.3} {u}");
+            }
+            None => {
+                let _ = writeln!(o, "infeasible");
+            }
+        }
+        return o;
+    }
     let _ = writeln!(o, "{title}");
     let _ = writeln!(o, "Constraints: {}", describe_constraints(cons));
     let _ = writeln!(o, "Impact velocity: {}", r.impact_velocity_kind.describe());
-    let _ = writeln!(
-        o,
-        "Searched {} over {}..{} {u}, tolerance {} {u}; {} flights",
-        r.parameter, r.range.0, r.range.1, r.tolerance, r.flights
-    );
     match value {
         Some(v) => {
             let _ = writeln!(o, "\n{what}: {v:.3} {u}");
@@ -611,7 +792,7 @@ fn search_text(
             }
         }
         None => {
-            let _ = writeln!(o, "\nNo feasible value in the range.");
+            let _ = writeln!(o, "\nNo feasible value in the searched range.");
             if let Some(b) = &r.best_infeasible {
                 let _ = writeln!(
                     o,
@@ -624,11 +805,12 @@ fn search_text(
             }
         }
     }
+    let outside = outside_range(r);
     match r.margin {
-        Some(m) => {
+        Some(m) if !outside => {
             let _ = writeln!(
                 o,
-                "Margin at the scenario's value ({:.3} {u}): {m:.3} {u} ({})",
+                "  margin at the scenario's value ({:.3} {u}): {m:.3} {u} ({})",
                 r.scenario_value,
                 if m >= 0.0 {
                     "on the feasible side"
@@ -637,20 +819,55 @@ fn search_text(
                 }
             );
         }
-        None => {
-            let _ = writeln!(o, "Scenario's value: {:.3} {u}", r.scenario_value);
+        _ if outside => {
+            let _ = writeln!(
+                o,
+                "  scenario's value {:.3} {u}: outside the searched range {}..{} {u} (no margin; its constraints are listed with --verbose)",
+                r.scenario_value, r.range.0, r.range.1
+            );
         }
+        _ => {
+            let _ = writeln!(o, "  scenario's value: {:.3} {u}", r.scenario_value);
+        }
+    }
+    if let Some(e) = &r.evaluation {
+        let _ = writeln!(o, "\nConstraints at the answer:");
+        constraint_table(&mut o, e);
+    }
+    if detail == Detail::Normal {
+        if let Some(s) = &r.summary {
+            short_flight(&mut o, "Flight at the answer", s);
+        }
+    }
+    let _ = writeln!(
+        o,
+        "\nSearched {} over {}..{} {u}, tolerance {} {u}; {} flights{}",
+        r.parameter,
+        r.range.0,
+        r.range.1,
+        r.tolerance,
+        r.flights,
+        if detail == Detail::Normal {
+            " (--verbose: the scan and the full flight)"
+        } else {
+            ""
+        }
+    );
+    if detail != Detail::Verbose {
+        return o;
     }
     if let Some(e) = &r.at_scenario {
         let _ = writeln!(
             o,
-            "Constraints at the scenario's value ({}):",
+            "\nConstraints at the scenario's value {:.3} {u} ({}{}):",
+            r.scenario_value,
+            if outside {
+                "outside the searched range; "
+            } else {
+                ""
+            },
             if e.feasible { "feasible" } else { "infeasible" }
         );
-        constraint_table(&mut o, e);
-    }
-    if let Some(e) = &r.evaluation {
-        let _ = writeln!(o, "\nConstraints at the answer:");
         constraint_table(&mut o, e);
     }
     if !r.crossings.is_empty() {
@@ -757,10 +974,39 @@ fn trace_csv(r: &OptimizeResult) -> Result<String> {
     String::from_utf8(bytes).map_err(|e| CliError::failed(e.to_string()))
 }
 
-fn optimize_text(name: &str, r: &OptimizeResult, cons: &Constraints) -> String {
+fn objective_words(o: Objective) -> &'static str {
+    match o {
+        Objective::MinAltitude => "the minimum firing height",
+        Objective::CanopyArea => "the total varied canopy area",
+        Objective::ImpactVelocity => "the impact velocity",
+        Objective::OpeningLoad => "the largest peak opening load",
+    }
+}
+
+fn optimize_text(name: &str, r: &OptimizeResult, cons: &Constraints, detail: Detail) -> String {
     let mut o = String::new();
     let u = r.objective_unit;
-    let _ = writeln!(o, "{name} — optimisation: minimise {:?}", r.objective);
+    if detail == Detail::Quiet {
+        let vars: Vec<String> = r
+            .variables
+            .iter()
+            .map(|v| format!("{}={:.5} {}", v.path, v.optimum, v.unit))
+            .map(|s| s.trim_end().to_string())
+            .collect();
+        let _ = writeln!(
+            o,
+            "{}{:.4} {u}; {}",
+            if r.feasible { "" } else { "infeasible " },
+            r.optimum.objective,
+            vars.join("; ")
+        );
+        return o;
+    }
+    let _ = writeln!(
+        o,
+        "{name} — optimisation: minimise {}",
+        objective_words(r.objective)
+    );
     let _ = writeln!(o, "Constraints: {}", describe_constraints(cons));
     let _ = writeln!(o, "Impact velocity: {}", cons.impact_velocity.describe());
     let _ = writeln!(
@@ -774,7 +1020,7 @@ fn optimize_text(name: &str, r: &OptimizeResult, cons: &Constraints) -> String {
     );
     let _ = writeln!(
         o,
-        "\n{}: objective {:.4} {u} (start {:.4} {u})",
+        "\n{}: {:.4} {u} (start design {:.4} {u})",
         if r.feasible {
             "Optimum (feasible)"
         } else {
@@ -803,25 +1049,23 @@ fn optimize_text(name: &str, r: &OptimizeResult, cons: &Constraints) -> String {
     }
     let _ = writeln!(o, "\nConstraints at the optimum (active: relative slack < 1e-3):");
     constraint_table(&mut o, &r.optimum.evaluation);
-    let _ = writeln!(o, "\nConstraints at the start design:");
-    constraint_table(&mut o, &r.start.evaluation);
-    let _ = writeln!(o, "\nStarts");
-    for s in &r.starts {
-        let _ = writeln!(
-            o,
-            "  {} from {:?}: best cost {:.6}{} after {} iterations, {} evaluations ({})",
-            s.index,
-            s.start.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>(),
-            s.best_cost,
-            if s.best_feasible { "" } else { " (infeasible)" },
-            s.iterations,
-            s.evaluations,
-            s.termination
-        );
+    // Why the starts stopped, counted by reason (in the order first seen).
+    let mut reasons: Vec<(&str, usize)> = Vec::new();
+    for st in &r.starts {
+        match reasons.iter_mut().find(|(t, _)| *t == st.termination) {
+            Some((_, n)) => *n += 1,
+            None => reasons.push((&st.termination, 1)),
+        }
     }
+    let total = r.starts.len();
+    let reasons: Vec<String> = reasons
+        .iter()
+        .map(|(t, n)| format!("{t} ({n} of {total})"))
+        .collect();
+    let _ = writeln!(o, "\nWhy the starts stopped: {}", reasons.join("; "));
     let _ = writeln!(
         o,
-        "\nIterations {}, objective evaluations {}, flights {}",
+        "Iterations {}, objective evaluations {}, flights {}",
         r.iterations, r.evaluations, r.flights
     );
     if r.failed_evaluations > 0 {
@@ -830,6 +1074,36 @@ fn optimize_text(name: &str, r: &OptimizeResult, cons: &Constraints) -> String {
             "Failed evaluations (treated as infeasible): {}; first: {}",
             r.failed_evaluations,
             r.first_failure.clone().unwrap_or_default()
+        );
+    }
+    if detail == Detail::Normal {
+        if let Some(s) = &r.optimum.summary {
+            short_flight(&mut o, "Flight at the optimum", s);
+        }
+        let _ = writeln!(
+            o,
+            "\n(--verbose: the start design's constraints, each start and the full flight)"
+        );
+        return o;
+    }
+    let _ = writeln!(o, "\nConstraints at the start design:");
+    constraint_table(&mut o, &r.start.evaluation);
+    let _ = writeln!(o, "\nStarts");
+    for s in &r.starts {
+        let _ = writeln!(
+            o,
+            "  {} from [{}]: best cost {:.6}{} after {} iterations, {} evaluations; {}",
+            s.index,
+            s.start
+                .iter()
+                .map(|x| format!("{x:.4}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            s.best_cost,
+            if s.best_feasible { "" } else { " (infeasible)" },
+            s.iterations,
+            s.evaluations,
+            s.termination
         );
     }
     if let Some(s) = &r.optimum.summary {

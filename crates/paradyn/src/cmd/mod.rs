@@ -16,5 +16,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Command::Design(c) => design::run(&c),
         Command::Batch(c) => batch::run(&c),
         Command::Fit(c) => fit::run(&c),
+        Command::Completions { shell } => {
+            let mut cmd = <Args as clap::CommandFactory>::command();
+            let mut buf = Vec::new();
+            clap_complete::generate(shell, &mut cmd, "paradyn", &mut buf);
+            crate::output::print(&String::from_utf8_lossy(&buf))?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
