@@ -951,3 +951,126 @@ fn batch_has_no_altitude_flag_and_the_readme_points_to_set() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     assert!(readme.contains(r#"`"set": {"release.altitude": "400 m"}`"#));
 }
+
+// ---- paradyn schema ----
+
+fn json_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            json_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "json") {
+            out.push(p);
+        }
+    }
+}
+
+fn validator(file: &str) -> jsonschema::Validator {
+    let text = std::fs::read_to_string(root().join(file)).unwrap();
+    let schema: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        schema["$schema"], "https://json-schema.org/draft/2020-12/schema",
+        "{file}"
+    );
+    jsonschema::draft202012::new(&schema).unwrap_or_else(|e| panic!("{file}: {e}"))
+}
+
+fn errors(v: &jsonschema::Validator, doc: &serde_json::Value) -> Vec<String> {
+    v.iter_errors(doc)
+        .map(|e| format!("{}: {e}", e.instance_path()))
+        .collect()
+}
+
+#[test]
+fn schema_files_are_current_and_every_committed_config_validates() {
+    for (args, file) in [
+        (&["schema"][..], "schemas/scenario.schema.json"),
+        (&["schema", "--batch"], "schemas/batch.schema.json"),
+    ] {
+        let printed = paradyn(args).ok().stdout;
+        let committed = std::fs::read_to_string(root().join(file)).unwrap();
+        assert!(
+            printed == committed,
+            "{file} is stale: regenerate it with `cargo run -- {}` > {file}",
+            args.join(" ")
+        );
+    }
+    let scenario = validator("schemas/scenario.schema.json");
+    let batch = validator("schemas/batch.schema.json");
+    let mut files = Vec::new();
+    for d in ["configs", "tests/data", "results"] {
+        json_files(&root().join(d), &mut files);
+    }
+    let (mut scenarios, mut batches) = (0, 0);
+    for f in &files {
+        let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
+        let (v, n) = if doc.get("tool").is_some() {
+            continue; // an output stamped with the tool that wrote it (summary.json)
+        } else if doc.get("studies").is_some() && doc["scenario"].is_string() {
+            (&batch, &mut batches)
+        } else if doc.get("release").is_some() && doc.get("parachutes").is_some() {
+            (&scenario, &mut scenarios)
+        } else {
+            continue; // an output (summary, manifest, fit), not a config
+        };
+        let e = errors(v, &doc);
+        assert!(e.is_empty(), "{}: {e:#?}", f.display());
+        *n += 1;
+    }
+    // configs/sirac.json, tests/data/design/window.json and the review's two scenario copies;
+    // configs/sirac-review.json and its copy in results/.
+    assert!(
+        scenarios >= 4 && batches >= 2,
+        "{scenarios} scenarios, {batches} batches"
+    );
+}
+
+#[test]
+fn schema_rejects_what_the_reader_rejects_and_takes_quantities_as_numbers_or_strings() {
+    let scenario = validator("schemas/scenario.schema.json");
+    let base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join(SIRAC)).unwrap()).unwrap();
+    let with = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut d = base.clone();
+        f(&mut d);
+        d
+    };
+    // Quantities: a bare SI number or a string with a unit.
+    assert!(errors(
+        &scenario,
+        &with(&|d| d["store"]["mass"] = serde_json::json!(72.5))
+    )
+    .is_empty());
+    assert!(errors(
+        &scenario,
+        &with(&|d| d["store"]["mass"] = serde_json::json!("160 lb"))
+    )
+    .is_empty());
+    type Edit<'a> = &'a dyn Fn(&mut serde_json::Value);
+    let bad: [(&str, Edit); 5] = [
+        ("/store/mass", &|d| d["store"]["mass"] = serde_json::json!(true)),
+        ("/parachutes/0", &|d| {
+            d["parachutes"][0]["colour"] = serde_json::json!("red")
+        }),
+        ("", &|d| {
+            d.as_object_mut().unwrap().remove("store");
+        }),
+        // (reported at /design: the section is "a design section or null")
+        ("/design", &|d| {
+            d["design"] = serde_json::json!({"impact_velocity": "sideways"})
+        }),
+        ("/design", &|d| {
+            d["design"] = serde_json::json!({"max_impact_speed": "7 m/s"})
+        }),
+    ];
+    for (at, f) in bad {
+        let doc = with(f);
+        let e = errors(&scenario, &doc);
+        assert!(!e.is_empty(), "{at}: accepted");
+        assert!(e.iter().any(|m| m.starts_with(&format!("{at}:"))), "{at}: {e:#?}");
+        // The program rejects it too (exit 2).
+        let dir = scratch("schema-bad");
+        let p = write(&dir, "s.json", &doc.to_string());
+        assert_eq!(paradyn(&["design", &p, "--min-altitude", "-q"]).code, 2, "{at}");
+    }
+}

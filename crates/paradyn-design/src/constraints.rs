@@ -22,7 +22,7 @@ use crate::error::{DesignError, Result};
 use crate::quantity::{parse_range, parse_value};
 
 /// Which impact velocity the limit applies to.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum ImpactVelocityKind {
     /// Ground-relative speed `|v|` at touchdown (includes wind drift): the default.
@@ -459,8 +459,10 @@ pub struct DesignSection {
     pub tolerance: Option<f64>,
 }
 
-#[derive(Debug, Deserialize)]
+/// The `design` section of a scenario (also a batch's `limits`): the design limits.
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(rename = "DesignSection")]
 struct RawDesign {
     #[serde(default)]
     max_impact_velocity: Option<Value>,
@@ -480,6 +482,11 @@ struct RawDesign {
     altitude_range: Option<String>,
     #[serde(default)]
     tolerance: Option<Value>,
+}
+
+/// The JSON Schema of the `design` section (a `$ref` into `generator`'s definitions).
+pub fn design_section_schema(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    generator.subschema_for::<RawDesign>()
 }
 
 impl DesignSection {

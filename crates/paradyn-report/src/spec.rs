@@ -20,7 +20,7 @@ pub const MAX_SWEEP_POINTS: usize = 100_000;
 pub const MAX_SAMPLES: usize = 10_000_000;
 
 /// The batch file as written.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BatchFile {
     /// Title of the report (the scenario's name if absent).
@@ -48,7 +48,7 @@ pub struct BatchFile {
 }
 
 /// A published number and where the model's counterpart is.
-#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Comparison {
     pub what: String,

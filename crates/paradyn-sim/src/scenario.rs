@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 pub type Quantity = Value;
 
 /// The whole scenario.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Free text shown in outputs.
@@ -37,7 +37,7 @@ pub struct Scenario {
     pub design: Option<Value>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Release {
     /// Height above ground at release.
@@ -49,7 +49,7 @@ pub struct Release {
     pub angle: Option<Quantity>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Atmosphere {
     /// `"isa"` or `"constant"`.
@@ -62,14 +62,14 @@ pub struct Atmosphere {
     pub density: Option<Quantity>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WindPoint {
     pub height: Quantity,
     pub speed: Quantity,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Store {
     pub mass: Quantity,
@@ -77,7 +77,7 @@ pub struct Store {
     pub cd: Quantity,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Parachute {
     pub name: String,
@@ -88,7 +88,7 @@ pub struct Parachute {
     pub filling: Filling,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Filling {
     pub a: Quantity,
@@ -96,7 +96,7 @@ pub struct Filling {
     pub c: Quantity,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Event {
     pub name: String,
@@ -106,7 +106,7 @@ pub struct Event {
 }
 
 /// Exactly one form: `{"time"}`, `{"after", "delay"}` or `{"height_below"}`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Trigger {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -120,7 +120,7 @@ pub struct Trigger {
 }
 
 /// Exactly one of `deploy` (with optional `line_stretch_delay`), `release`, `impulse`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Action {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -133,7 +133,7 @@ pub struct Action {
     pub impulse: Option<Impulse>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Impulse {
     pub force: Quantity,
@@ -143,7 +143,7 @@ pub struct Impulse {
     pub angle: Option<Quantity>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelOptions {
     /// Keep the `ṁ_a·Va` term (default true); false reproduces the paper's eq. (10).
@@ -151,7 +151,7 @@ pub struct ModelOptions {
     pub added_mass_rate_term: Option<bool>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Solver {
     /// `"dopri5"` (default) or `"dop853"`.

@@ -25,6 +25,8 @@ pub enum Command {
     Batch(crate::cmd::batch::BatchCommand),
     /// Fit the filling constants A, B, C to wind-tunnel records (CSV).
     Fit(crate::cmd::fit::FitCommand),
+    /// Print the JSON Schema (draft 2020-12) of the scenario file, or of the batch file (--batch).
+    Schema(crate::cmd::schema::SchemaCommand),
     /// Print a shell completion script, e.g. `paradyn completions bash > ~/.local/share/bash-completion/completions/paradyn`.
     Completions {
         /// The shell.

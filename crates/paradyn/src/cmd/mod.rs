@@ -2,6 +2,7 @@
 pub mod batch;
 pub mod design;
 pub mod fit;
+pub mod schema;
 pub mod simulate;
 
 use std::process::ExitCode;
@@ -16,6 +17,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Command::Design(c) => design::run(&c),
         Command::Batch(c) => batch::run(&c),
         Command::Fit(c) => fit::run(&c),
+        Command::Schema(c) => schema::run(&c),
         Command::Completions { shell } => {
             let mut cmd = <Args as clap::CommandFactory>::command();
             let mut buf = Vec::new();
