@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 pub type Quantity = Value;
 
 /// The whole scenario.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Free text shown in outputs.
@@ -37,7 +37,7 @@ pub struct Scenario {
     pub design: Option<Value>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Release {
     /// Height above ground at release.
@@ -49,7 +49,7 @@ pub struct Release {
     pub angle: Option<Quantity>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Atmosphere {
     /// `"isa"` (the default) or `"constant"`.
@@ -63,14 +63,14 @@ pub struct Atmosphere {
     pub density: Option<Quantity>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WindPoint {
     pub height: Quantity,
     pub speed: Quantity,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Store {
     pub mass: Quantity,
@@ -78,7 +78,7 @@ pub struct Store {
     pub cd: Quantity,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Parachute {
     pub name: String,
@@ -93,7 +93,7 @@ pub struct Parachute {
     pub opening_force_coefficient: Option<Quantity>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Filling {
     pub a: Quantity,
@@ -101,7 +101,7 @@ pub struct Filling {
     pub c: Quantity,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Event {
     pub name: String,
@@ -111,7 +111,7 @@ pub struct Event {
 }
 
 /// Exactly one form: `{"time"}`, `{"after", "delay"}` or `{"height_below"}`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Trigger {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -125,7 +125,7 @@ pub struct Trigger {
 }
 
 /// Exactly one of `deploy` (with optional `line_stretch_delay`), `release`, `impulse`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Action {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -138,7 +138,7 @@ pub struct Action {
     pub impulse: Option<Impulse>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Impulse {
     pub force: Quantity,
@@ -148,7 +148,7 @@ pub struct Impulse {
     pub angle: Option<Quantity>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelOptions {
     /// Keep the `ṁ_a·Va` term (default true); false reproduces the paper's eq. (10).
@@ -156,7 +156,7 @@ pub struct ModelOptions {
     pub added_mass_rate_term: Option<bool>,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Solver {
     /// `"dopri5"` (default) or `"dop853"`.

@@ -2,6 +2,7 @@
 pub mod batch;
 pub mod design;
 pub mod fit;
+pub mod schema;
 pub mod simulate;
 
 use std::process::ExitCode;
@@ -16,5 +17,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Command::Design(c) => design::run(&c),
         Command::Batch(c) => batch::run(&c),
         Command::Fit(c) => fit::run(&c),
+        Command::Schema(c) => schema::run(&c),
+        Command::Completions { shell } => {
+            let mut cmd = <Args as clap::CommandFactory>::command();
+            let mut buf = Vec::new();
+            clap_complete::generate(shell, &mut cmd, "paradyn", &mut buf);
+            crate::output::print(&String::from_utf8_lossy(&buf))?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
