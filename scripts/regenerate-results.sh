@@ -13,5 +13,5 @@ $P fit tests/data/drag-chute-tunnel.csv --out results/fit-drag --format json > /
 # A requirement the review finds unmet is its answer, not a failure of the script.
 $P batch configs/sirac-review.json --out results/sirac-review || [ $? -eq 3 ]
 # The per-study resume files and the run's lock are not committed.
-printf 'studies/\n.paradyn-batch.lock\n' > results/sirac-review/.gitignore
+printf 'studies/\n.paradyn-batch.lock\n.paradyn-batch.json\n' > results/sirac-review/.gitignore
 echo "results/ regenerated"
