@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Independent Python reference implementation of the paradyn flight model.
 
-Implements /work/shared/MODEL.md (planar point-mass store + parachutes with
+Implements the model of docs/model.md (from the project's physics contract) (planar point-mass store + parachutes with
 added mass, Cartesian state (x, h, vx, vh)), integrated piecewise between
 breakpoints with scipy's DOP853.
 

@@ -1,6 +1,6 @@
 //! paradyn-fit — fit the canopy filling constants A, B, C to wind-tunnel records.
 //!
-//! Model (shared/MODEL.md, the paper's eqs. 13–14): run r's drag area is
+//! Model (docs/model.md, the paper's eqs. 13–14): run r's drag area is
 //! `CdS(t) = (CdS)₀,r · S*(τ)`, `S* = A τ^B + (1 − A) τ²` for τ < 1 and 1 after,
 //! `τ = t·V_r/(C√S_r)`. A, B, C are shared by every run ("collapse to one curve"); each
 //! run's fully open (CdS)₀ is taken from the record or fitted.

@@ -1,4 +1,4 @@
-//! The flight: the equations of motion of `shared/MODEL.md` integrated piecewise between
+//! The flight: the equations of motion of `docs/model.md` integrated piecewise between
 //! breakpoints, with events, ground impact and height triggers located by root finding on
 //! the dense output, and the peaks (opening loads, load factor, jerk) taken as suprema.
 //!

@@ -1,5 +1,5 @@
 //! The validated model: every quantity in SI, every name resolved to an index, every
-//! constraint of `shared/MODEL.md` checked. The simulator only ever sees this form.
+//! constraint of `docs/model.md` checked. The simulator only ever sees this form.
 use serde_json::Value;
 
 use crate::atmosphere::Atmosphere;

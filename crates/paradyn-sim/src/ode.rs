@@ -1,6 +1,6 @@
 //! Dormand–Prince 5(4) with dense output, PI step-size control and Brent root finding.
 //!
-//! `shared/DEPENDENCIES.md` records why the ODE crates fall short here (events only at step
+//! No ODE crate is used because their event location falls short here (events only at step
 //! ends, or roots left metres from zero). This module is the whole integrator: an explicit
 //! embedded Runge–Kutta pair (Dormand & Prince 1980, the coefficients of Hairer's `dopri5`),
 //! its 4th-order continuous extension, and Brent's method on that interpolant. The flight

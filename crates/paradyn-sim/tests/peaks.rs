@@ -1,7 +1,7 @@
 //! Reported peaks are suprema (issue 8 item 1) and risers carry tension only (item 3).
 //!
 //! The reproducer's reference values come from an independent rtol-1e-12 integration sampled
-//! every 0.1 ms (`shared/cases/README.md`); the property test compares every reported peak
+//! every 0.1 ms (stated with the public reproducer `peak-in-last-step.json` of issue 8); the property test compares every reported peak
 //! with a fine sampling of the flight's own dense output, left limits at breakpoints included.
 use paradyn_sim::summary::Sample;
 use paradyn_sim::{fly, fly_sampled, FlyOptions, Model, Summary};
