@@ -17,6 +17,7 @@ use paradyn_design::{
     LatestOpeningOptions, MinAltitudeOptions, Objective, OpeningLoadLimit, OptimizeOptions, OptimizeResult,
     ScanOptions, SearchReport, SensitivityOptions, Variable,
 };
+use paradyn_report::table::fmt_num;
 use paradyn_sim::units::Dimension;
 
 use crate::cmd::simulate::text_summary;
@@ -857,9 +858,9 @@ fn search_text(
         o,
         "\nSearched {} over {}..{} {u}, tolerance {} {u}; {} flights{}",
         r.parameter,
-        r.range.0,
-        r.range.1,
-        r.tolerance,
+        fmt_num(r.range.0),
+        fmt_num(r.range.1),
+        fmt_num(r.tolerance),
         r.flights,
         if detail == Detail::Normal {
             " (--verbose: the scan and the full flight)"
