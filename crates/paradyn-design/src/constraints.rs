@@ -278,30 +278,29 @@ pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
             "g",
         ));
     }
-    if c.require_deployments {
-        for ev in &model.events {
-            for act in &ev.actions {
-                if let Action::Deploy {
+    // Every deployment of the sequence, in order: (parachute, line-stretch delay). A closure
+    // (not a Vec): evaluate is on the designer's hot path.
+    let deployments = || {
+        model
+            .events
+            .iter()
+            .flat_map(|ev| ev.actions.iter())
+            .filter_map(|act| match *act {
+                Action::Deploy {
                     parachute,
                     line_stretch_delay,
-                } = *act
-                {
-                    values.push(deployment(model, s, parachute, line_stretch_delay));
-                }
-            }
+                } => Some((parachute, line_stretch_delay)),
+                _ => None,
+            })
+    };
+    if c.require_deployments {
+        for (parachute, line_stretch_delay) in deployments() {
+            values.push(deployment(model, s, parachute, line_stretch_delay));
         }
     }
     if c.require_full_open {
-        for ev in &model.events {
-            for act in &ev.actions {
-                if let Action::Deploy {
-                    parachute,
-                    line_stretch_delay,
-                } = *act
-                {
-                    values.extend(full_open(model, s, parachute, line_stretch_delay, c));
-                }
-            }
+        for (parachute, line_stretch_delay) in deployments() {
+            values.extend(full_open(model, s, parachute, line_stretch_delay, c));
         }
     }
     let worst_slack = values
