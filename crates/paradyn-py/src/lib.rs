@@ -8,7 +8,7 @@ use paradyn_design::{
     Constraints, DesignSection, LatestOpeningOptions, MinAltitudeOptions, Objective, OptimizeOptions,
     ScanOptions, SensitivityOptions, Variable,
 };
-use paradyn_report::spec::Kind;
+use paradyn_report::spec::{Kind, MonteCarloSpec};
 use paradyn_report::study::{self, monte_carlo, CHUNK};
 use paradyn_report::{Batch, BatchFile};
 use paradyn_sim::units::{self, Dimension};
@@ -426,6 +426,26 @@ fn mc_batch(
     Batch::resolve(&f, &text, &scenario.label).map_err(|e| report_err(py, "monte_carlo", e))
 }
 
+/// The one-study batch of a Monte Carlo, its spec and its digest (what a part carries).
+fn mc_study(
+    py: Python<'_>,
+    scenario: &Scenario,
+    study_json: &str,
+    limits_json: Option<&str>,
+) -> PyResult<(Batch, MonteCarloSpec, String)> {
+    let b = mc_batch(py, scenario, study_json, limits_json)?;
+    let st = &b.studies[0];
+    let Kind::MonteCarlo(spec) = &st.kind else {
+        return Err(input_error(
+            py,
+            "monte_carlo: not a Monte-Carlo study".into(),
+            None,
+        ));
+    };
+    let (spec, digest) = (spec.clone(), study::digest(&b, st, VERSION));
+    Ok((b, spec, digest))
+}
+
 /// Samples `start..end` of a Monte Carlo as a part (JSON text), flown in chunks with the GIL
 /// released and Ctrl-C checked between chunks.
 #[pyfunction]
@@ -438,16 +458,8 @@ fn monte_carlo_part(
     start: u64,
     end: u64,
 ) -> PyResult<String> {
-    let b = mc_batch(py, scenario, study_json, limits_json)?;
-    let st = &b.studies[0];
-    let Kind::MonteCarlo(spec) = &st.kind else {
-        return Err(input_error(
-            py,
-            "monte_carlo: not a Monte-Carlo study".into(),
-            None,
-        ));
-    };
-    let digest = study::digest(&b, st, VERSION);
+    let (b, spec, digest) = mc_study(py, scenario, study_json, limits_json)?;
+    let (st, spec) = (&b.studies[0], &spec);
     if start > end || end > spec.samples as u64 {
         return Err(input_error(
             py,
@@ -489,16 +501,8 @@ fn monte_carlo_merge(
     limits_json: Option<&str>,
     parts: Vec<String>,
 ) -> PyResult<String> {
-    let b = mc_batch(py, scenario, study_json, limits_json)?;
-    let st = &b.studies[0];
-    let Kind::MonteCarlo(spec) = &st.kind else {
-        return Err(input_error(
-            py,
-            "monte_carlo: not a Monte-Carlo study".into(),
-            None,
-        ));
-    };
-    let digest = study::digest(&b, st, VERSION);
+    let (b, spec, digest) = mc_study(py, scenario, study_json, limits_json)?;
+    let (st, spec) = (&b.studies[0], &spec);
     let parts = parts
         .iter()
         .map(|p| serde_json::from_str::<monte_carlo::Part>(p))
