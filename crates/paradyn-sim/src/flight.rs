@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::model::{Action, FillLaw, Model, Trigger, G};
 use crate::model::{Method, Parachute};
 use crate::ode::{self, Dopri5, Interpolant, Rhs, Settings, Stepper};
+use crate::rosenbrock::StiffSwitch;
 use crate::summary::*;
 use crate::wind::{TrackWind, Wind};
 
@@ -1171,6 +1172,13 @@ impl<'a, const N: usize> Sim<'a, N> {
                 self.hover(cfg, &env, t_next, &aux)
             } else {
                 match m.solver.method {
+                    // Issue 12 item 2, the stiffness hook: the last piece (fully open, nothing
+                    // scheduled before the time limit) runs DP5 watched for stiffness, and
+                    // goes on with the stiffly stable Rosenbrock method once DP5's steps are
+                    // limited by stability (`crate::rosenbrock`). Every other piece is DP5.
+                    Method::Dopri5 if t_next >= m.solver.max_time => {
+                        self.integrate_piece::<StiffSwitch<N>>(cfg, &env, settings, t_next, &mut aux)?
+                    }
                     Method::Dopri5 => {
                         self.integrate_piece::<Dopri5<N>>(cfg, &env, settings, t_next, &mut aux)?
                     }

@@ -77,6 +77,7 @@ pub mod ode;
 pub mod param;
 pub mod paths;
 pub mod roots;
+pub mod rosenbrock;
 pub mod scenario;
 pub mod summary;
 pub mod units;
