@@ -1173,10 +1173,11 @@ impl<'a, const N: usize> Sim<'a, N> {
             } else {
                 match m.solver.method {
                     // Issue 12 item 2, the stiffness hook: the last piece (fully open, nothing
-                    // scheduled before the time limit) runs DP5 watched for stiffness, and
-                    // goes on with the stiffly stable Rosenbrock method once DP5's steps are
-                    // limited by stability (`crate::rosenbrock`). Every other piece is DP5.
-                    Method::Dopri5 if t_next >= m.solver.max_time => {
+                    // scheduled before the time limit), when it lasts long, runs DP5 watched for
+                    // stiffness, and goes on with the stiffly stable Rosenbrock method once
+                    // DP5's steps are limited by stability (`crate::rosenbrock`). Every other
+                    // piece is DP5 alone.
+                    Method::Dopri5 if t_next >= m.solver.max_time && long_descent(&self.y) => {
                         self.integrate_piece::<StiffSwitch<N>>(cfg, &env, settings, t_next, &mut aux)?
                     }
                     Method::Dopri5 => {
@@ -2122,6 +2123,12 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
         rhs(cfg, env, tr, &yr, &mut dy, aux);
     }
     Ok((tr, yr))
+}
+
+/// Whether a piece starting at `y` lasts at least [`crate::rosenbrock::LONG_PIECE`] before the
+/// ground: the height over the descent rate, a lower bound while the descent slows (fully open).
+fn long_descent<const N: usize>(y: &[f64; N]) -> bool {
+    y[1] >= crate::rosenbrock::LONG_PIECE * y[3].abs()
 }
 
 /// The air speed a canopy needs to start filling (m/s). Below it the time law's

@@ -75,6 +75,11 @@ const FAC_MAX: f64 = 6.0;
 const EXPO: f64 = 1.0 / 3.0;
 /// Accepted steps after which the Jacobian is recomputed even without a rejection.
 const JAC_MAX_AGE: usize = 10;
+/// The shortest fully-open piece (s) worth watching for stiffness: Dormand–Prince's steps take
+/// tens of seconds of the decaying transient to grow to the stability bound (in the standard
+/// flight's 10 s last piece they grow from 0.02 s to 1.25 s and never reach it), so a shorter
+/// piece is left to Dormand–Prince alone, exactly as before, without the watch's overhead.
+pub const LONG_PIECE: f64 = 60.0;
 /// `h·ρ(J)` at or above which Dormand–Prince 5(4) counts as limited by stability.
 pub const STIFF_H_RHO: f64 = 2.5;
 

@@ -45,8 +45,11 @@ fn per_step() {
     let text = include_str!("../../../configs/sirac.json");
     let low = Model::from_json_str(text).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
-    // The same sequence, pieces and summary from 5000 m: several times the steps.
+    // The same sequence, pieces and summary from 5000 m: several times the steps (with steps of
+    // at most 2 s: the stiffly stable descent would otherwise cross the 630 s of the last piece
+    // in steps of the default 10 s maximum, about twice the steps of the standard flight).
     v["release"]["altitude"] = serde_json::json!("5000 m");
+    v["solver"] = serde_json::json!({"max_step": "2 s"});
     let high = Model::from_value(&v).unwrap();
     let (a_low, steps_low, _) = count(&low);
     let (a_high, steps_high, _) = count(&high);
