@@ -293,4 +293,43 @@ fn report_numbers_read_by_their_kind() {
         (lm / 1000.0 - margin).abs() <= 5e-4 * margin.abs() + 1e-3,
         "{l} vs {row}"
     );
+    // The design line says what each event does, as configs/sirac.json writes it.
+    assert!(
+        md.contains(
+            "Sequence: release (at release): deploys pilot; timer1 (9 s after release): releases \
+             pilot, fires 400 N for 0.05 s; rocket (3 s after timer1): deploys drag (line stretch \
+             0.5 s later), fires 200 N for 0.1 s."
+        ),
+        "{md}"
+    );
+    // The time-before-impact rows say what they measure: the drag chute starts filling at
+    // 12.5 s (above), so its row's value is the impact time less 12.5 s, against 0 s.
+    let label = "drag starts filling before impact (time from fill start to impact)";
+    let row = md
+        .lines()
+        .find(|l| l.starts_with(&format!("| {label} |")))
+        .unwrap_or_else(|| panic!("no labelled deployment row:\n{md}"));
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let secs = |c: &str| -> f64 {
+        c.strip_suffix(" s")
+            .and_then(|c| c.parse().ok())
+            .unwrap_or_else(|| panic!("{c:?} is not in s"))
+    };
+    assert_eq!(secs(cells[3]), 0.0, "{row}");
+    let d = v["limits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["constraint"] == "deployment drag")
+        .unwrap();
+    assert_eq!(d["label"], label);
+    let impact = batch_summary(&out)["studies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find_map(|s| s["summary"]["flight"]["impact"]["time"].as_f64())
+        .unwrap_or_else(|| panic!("no flight study's impact time"));
+    let dv = d["value"].as_f64().unwrap();
+    assert!((dv - (impact - 12.5)).abs() < 1e-9, "{d} against impact {impact}");
+    assert!((secs(cells[2]) - dv).abs() <= 5e-4 * dv, "{row} against {dv}");
 }

@@ -44,6 +44,8 @@ pub struct EventLine {
     pub name: String,
     /// In words: "at 9 s after release", "3 s after timer1", "below 300 m".
     pub trigger: String,
+    /// What it does, in words: "deploys drag (line stretch 0.5 s later), fires 200 N for 0.1 s".
+    pub actions: String,
 }
 
 /// One canopy as designed.
@@ -69,7 +71,11 @@ pub struct Design {
 /// One limit at the nominal design.
 #[derive(Debug, Clone, Serialize)]
 pub struct LimitLine {
+    /// The designer's name of the constraint (`deployment drag`, `full open drag`, …).
     pub constraint: String,
+    /// The row's label in the report: the constraint in words, with what a time-before-impact
+    /// row measures (`drag starts filling before impact (time from fill start to impact)`).
+    pub label: String,
     pub value: Option<f64>,
     pub limit: f64,
     pub unit: String,
@@ -122,6 +128,35 @@ pub struct Verdict {
     pub findings: Vec<String>,
     /// Other things the board should know, in words.
     pub notes: Vec<String>,
+}
+
+/// An event's actions in words, in their order.
+fn action_words(model: &paradyn_sim::Model, actions: &[paradyn_sim::model::Action]) -> String {
+    use paradyn_sim::model::Action;
+    let chute = |i: &usize| model.parachutes().get(*i).map_or("?", |p| p.name.as_str());
+    let words: Vec<String> = actions
+        .iter()
+        .map(|a| match a {
+            Action::Deploy {
+                parachute,
+                line_stretch_delay,
+            } if *line_stretch_delay > 0.0 => format!(
+                "deploys {} (line stretch {} s later)",
+                chute(parachute),
+                fmt_num(*line_stretch_delay)
+            ),
+            Action::Deploy { parachute, .. } => format!("deploys {}", chute(parachute)),
+            Action::Release { parachute } => format!("releases {}", chute(parachute)),
+            Action::Impulse { force, duration, .. } => {
+                format!("fires {} N for {} s", fmt_num(*force), fmt_num(*duration))
+            }
+        })
+        .collect();
+    if words.is_empty() {
+        "no action".into()
+    } else {
+        words.join(", ")
+    }
 }
 
 fn trigger_words(model: &paradyn_sim::Model, t: &Trigger) -> String {
@@ -252,6 +287,7 @@ fn design_of(m: &Model) -> Design {
             .map(|e| EventLine {
                 name: e.name.clone(),
                 trigger: trigger_words(m, &e.trigger),
+                actions: action_words(m, &e.actions),
             })
             .collect(),
         parachutes: m
@@ -268,6 +304,29 @@ fn design_of(m: &Model) -> Design {
     }
 }
 
+/// A constraint row's label for a reader: the deployment and full-opening rows are times
+/// before impact that must stay positive, which their names alone ("deployment pilot",
+/// value 22.72 s, limit 0 s) do not say.
+fn limit_label(v: &paradyn_design::ConstraintValue) -> String {
+    use paradyn_design::ConstraintKind as K;
+    let chute = |prefix: &str| v.name.strip_prefix(prefix).unwrap_or(&v.name).to_string();
+    match v.kind {
+        K::Deployment => format!(
+            "{} starts filling before impact (time from fill start to impact)",
+            chute("deployment ")
+        ),
+        K::FullOpen => format!(
+            "{} fully open before impact (time from full open to impact)",
+            chute("full open ")
+        ),
+        K::FullOpenHeight => format!(
+            "{} fully open at or above the height (height at full open)",
+            chute("full-open height ")
+        ),
+        _ => v.name.clone(),
+    }
+}
+
 /// Fly the nominal design once and check the batch's limits there: one line per limit, a
 /// finding per broken limit and per canopy not fully open at impact.
 fn nominal_limits(batch: &Batch, acc: &mut Findings) -> Vec<LimitLine> {
@@ -280,6 +339,7 @@ fn nominal_limits(batch: &Batch, acc: &mut Findings) -> Vec<LimitLine> {
             for v in &e.values {
                 limits.push(LimitLine {
                     constraint: v.name.clone(),
+                    label: limit_label(v),
                     value: v.value,
                     limit: v.limit,
                     unit: v.unit.to_string(),
@@ -469,7 +529,7 @@ impl Verdict {
         let ev: Vec<String> = d
             .events
             .iter()
-            .map(|e| format!("{} {}", e.name, e.trigger))
+            .map(|e| format!("{} ({}): {}", e.name, e.trigger, e.actions))
             .collect();
         if !ev.is_empty() {
             v.push(format!("Sequence: {}.", ev.join("; ")));
@@ -521,7 +581,7 @@ impl Verdict {
             for l in &self.limits {
                 s.push_str(&format!(
                     "| {} | {} | {} | {} | {} |\n",
-                    l.constraint,
+                    l.label,
                     opt(l.value, &l.unit),
                     opt(Some(l.limit), &l.unit),
                     opt(l.margin, &l.unit),
@@ -590,7 +650,7 @@ impl Verdict {
             for l in &self.limits {
                 s.push_str(&format!(
                     "<tr><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"{}\">{}</td></tr>",
-                    esc(&l.constraint),
+                    esc(&l.label),
                     esc(&opt(l.value, &l.unit)),
                     esc(&opt(Some(l.limit), &l.unit)),
                     esc(&opt(l.margin, &l.unit)),
