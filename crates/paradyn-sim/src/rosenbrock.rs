@@ -355,37 +355,13 @@ impl<const N: usize> Rosenbrock<N> {
     /// limits). `f` at the new point is evaluated by [`Rhs::eval_step_end`] once per accepted
     /// attempt, then [`Rhs::step_accepted`].
     pub fn step<R: Rhs<N>>(&mut self, t_end: f64, rhs: &mut R) -> Result<Hermite<N>, OdeError> {
-        let Settings {
-            h_max,
-            h_min_rel,
-            max_rejections,
-            max_steps,
-            ..
-        } = self.settings;
-        if self.stats.steps >= max_steps {
-            return Err(OdeError::StepLimit {
-                t: self.t,
-                limit: max_steps,
-            });
+        let (max_rejections, limit) = (self.settings.max_rejections, self.settings.max_steps);
+        if self.stats.steps >= limit {
+            return Err(OdeError::StepLimit { t: self.t, limit });
         }
         let mut rejections = 0;
         loop {
-            let remaining = t_end - self.t;
-            if remaining.is_nan() || remaining <= 0.0 {
-                return Err(OdeError::StepSizeTooSmall {
-                    t: self.t,
-                    h: remaining,
-                });
-            }
-            let mut h = self.h.min(h_max).min(remaining);
-            let last = h >= remaining * 0.99;
-            if last {
-                h = remaining;
-            }
-            let h_min = (h_min_rel * self.t.abs().max(1.0)).max(10.0 * f64::EPSILON * self.t.abs());
-            if h.is_nan() || h <= 0.0 || (h < h_min && !last) {
-                return Err(OdeError::StepSizeTooSmall { t: self.t, h });
-            }
+            let (h, last, h_min) = self.next_size(t_end)?;
             if self.jac_age >= self.jac_max_age {
                 self.refresh_jacobian(rhs);
             }
@@ -431,6 +407,24 @@ impl<const N: usize> Rosenbrock<N> {
                 });
             }
         }
+    }
+
+    /// The size of the next attempt towards `t_end`, whether it is the last (within 1 % of
+    /// the end: stretched to it), and the collapse size below which it is an error.
+    fn next_size(&self, t_end: f64) -> Result<(f64, bool, f64), OdeError> {
+        let (t, s) = (self.t, &self.settings);
+        let remaining = t_end - t;
+        if remaining.is_nan() || remaining <= 0.0 {
+            return Err(OdeError::StepSizeTooSmall { t, h: remaining });
+        }
+        let h = self.h.min(s.h_max).min(remaining);
+        let last = h >= remaining * 0.99;
+        let h = if last { remaining } else { h };
+        let h_min = (s.h_min_rel * t.abs().max(1.0)).max(10.0 * f64::EPSILON * t.abs());
+        if h.is_nan() || h <= 0.0 || (h < h_min && !last) {
+            return Err(OdeError::StepSizeTooSmall { t, h });
+        }
+        Ok((h, last, h_min))
     }
 
     #[allow(clippy::too_many_arguments)]
