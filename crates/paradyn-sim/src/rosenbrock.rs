@@ -13,10 +13,13 @@
 //! `order_three_with_any_matrix`), so `J` and `∂f/∂t` — forward differences of `f` — are kept
 //! over up to ten accepted steps and refreshed after a rejection. Cost per accepted step: 3
 //! stage evaluations and `f` at the new point (the next step's first stage and the dense
-//! output's end slope), plus `N + 1` evaluations each time the derivatives are refreshed. Dense output: the cubic Hermite interpolant of `y0, f0, y1,
-//! f1` (local error `O(h⁴)`, the method's order), in the row form of [`crate::ode::DenseOutput`].
+//! output's end slope), plus `N + 1` evaluations each time the derivatives are refreshed.
+//! Dense output: the cubic Hermite interpolant of `y0, f0, y1, f1` (local error `O(h⁴)`, the
+//! method's order), in the row form of [`crate::ode::DenseOutput`].
 //!
-//! [`StiffSwitch`] is what a flight's fully-open piece runs: Dormand–Prince 5(4), exactly
+//! [`StiffSwitch`] is what a flight's long last piece runs (the hook in `flight.rs`'s
+//! `run_inner`: nothing scheduled before the time limit and at least [`LONG_PIECE`] to the
+//! ground by height / descent rate): Dormand–Prince 5(4), exactly
 //! (the same steps, so a flight that never turns stiff is bit for bit the DP5 flight), until
 //! the step size has stopped growing and the stability test says DP5 is at its bound: the
 //! forward-difference Jacobian's spectral radius `ρ` times the proposed step, `h·ρ ≥`
