@@ -27,29 +27,50 @@ pub const SCAN: usize = 48;
 /// Iteration limit of Brent's method on A.
 pub const BRENT_MAX_ITER: usize = 200;
 
-/// τ points where the physical constraints are imposed: 1e-4 … 1e-2 geometrically, then
-/// 0.01 … 1 in steps of 0.01.
-pub fn tau_grid() -> Vec<f64> {
-    let mut g: Vec<f64> = (0..20).map(|k| 1e-4 * 10f64.powf(f64::from(k) / 10.0)).collect();
-    g.extend((1..=100).map(|k| f64::from(k) / 100.0));
-    g
+/// τ points where the physical constraints are imposed (1e-4 … 1e-2 geometrically, then
+/// 0.01 … 1 in steps of 0.01) with their logarithms, so that a constraint row costs one
+/// inlined `exp` instead of a `powf` ([`feasible_a`] runs at every inner solve).
+#[derive(Debug, Clone)]
+pub struct TauGrid {
+    tau: Vec<f64>,
+    ln_tau: Vec<f64>,
+}
+
+impl TauGrid {
+    /// The τ points.
+    pub fn points(&self) -> &[f64] {
+        &self.tau
+    }
+}
+
+/// The grid of the physical constraints ([`TauGrid`]).
+pub fn tau_grid() -> TauGrid {
+    let mut tau: Vec<f64> = (0..20).map(|k| 1e-4 * 10f64.powf(f64::from(k) / 10.0)).collect();
+    tau.extend((1..=100).map(|k| f64::from(k) / 100.0));
+    let ln_tau = tau.iter().map(|t| t.ln()).collect();
+    TauGrid { tau, ln_tau }
 }
 
 /// Constraint rows `a_k + A·d_k ≥ 0` for exponent B.
-pub fn constraint_rows(b: f64, grid: &[f64]) -> Vec<(f64, f64)> {
-    let mut rows = Vec::with_capacity(2 * grid.len());
-    for &tau in grid {
-        let tb1 = tau.powf(b - 1.0);
-        // dS*/dτ = 2τ + A·(B τ^(B−1) − 2τ)
-        rows.push((2.0 * tau, b * tb1 - 2.0 * tau));
-        // S* = τ² + A·(τ^B − τ²)
-        rows.push((tau * tau, tb1 * tau - tau * tau));
-    }
-    rows
+pub fn constraint_rows(b: f64, grid: &TauGrid) -> impl Iterator<Item = (f64, f64)> + '_ {
+    let table = crate::fastexp::table();
+    grid.tau
+        .iter()
+        .zip(&grid.ln_tau)
+        .flat_map(move |(&tau, &ln_tau)| {
+            // τ^(B−1) (exactly 1 at B = 1, within an ulp of `powf` otherwise).
+            let tb1 = crate::fastexp::exp_with(table, (b - 1.0) * ln_tau);
+            [
+                // dS*/dτ = 2τ + A·(B τ^(B−1) − 2τ)
+                (2.0 * tau, b * tb1 - 2.0 * tau),
+                // S* = τ² + A·(τ^B − τ²)
+                (tau * tau, tb1 * tau - tau * tau),
+            ]
+        })
 }
 
 /// The interval of A for which the curve is physical on the grid, within `|A| ≤ a_limit`.
-pub fn feasible_a(b: f64, grid: &[f64], a_limit: f64) -> (f64, f64) {
+pub fn feasible_a(b: f64, grid: &TauGrid, a_limit: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (-a_limit, a_limit);
     for (a, d) in constraint_rows(b, grid) {
         // a > 0 for τ > 0, so A = 0 is always feasible.
@@ -65,12 +86,15 @@ pub fn feasible_a(b: f64, grid: &[f64], a_limit: f64) -> (f64, f64) {
 /// One run prepared for fast evaluation.
 #[derive(Debug, Clone)]
 pub struct PreparedRun {
-    /// ln(t·V/√S) of the samples with t > 0 (ln τ = this − ln C).
+    /// ln(t·V/√S) of the samples with t > 0 (ln τ = this − ln C), non-decreasing (the
+    /// samples are ordered by time), so the samples past full opening (τ ≥ 1) are a tail.
     log_scaled_time: Vec<f64>,
     /// t·V/√S of the same samples (τ = this / C): τ² without a second `exp`.
     scaled_time: Vec<f64>,
     /// Their drag areas.
     y: Vec<f64>,
+    /// `tail_y[k]` = Σ y over the samples k, k + 1, … (one more entry than `y`, the last 0).
+    tail_y: Vec<f64>,
     /// Σy² over all samples of the run (samples at t = 0 add only here).
     pub syy: f64,
     /// Given (CdS)₀.
@@ -94,9 +118,7 @@ impl Prepared {
             .iter()
             .map(|r| {
                 let rate = r.rate();
-                let mut lt = Vec::new();
-                let mut st = Vec::new();
-                let mut y = Vec::new();
+                let mut kept = Vec::new();
                 let mut syy = 0.0;
                 for (i, (&t, &d)) in r.time.iter().zip(&r.drag_area).enumerate() {
                     if i % stride != 0 {
@@ -104,15 +126,21 @@ impl Prepared {
                     }
                     syy += d * d;
                     if t > 0.0 {
-                        lt.push((t * rate).ln());
-                        st.push(t * rate);
-                        y.push(d);
+                        kept.push((t * rate, d));
                     }
                 }
+                // A parsed record is in time order already (`parse_csv` refuses a time that
+                // goes backwards); a record built in code may not be.
+                kept.sort_by(|p, q| p.0.total_cmp(&q.0));
+                let mut tail_y = vec![0.0; kept.len() + 1];
+                for k in (0..kept.len()).rev() {
+                    tail_y[k] = tail_y[k + 1] + kept[k].1;
+                }
                 PreparedRun {
-                    log_scaled_time: lt,
-                    scaled_time: st,
-                    y,
+                    log_scaled_time: kept.iter().map(|p| p.0.ln()).collect(),
+                    scaled_time: kept.iter().map(|p| p.0).collect(),
+                    y: kept.iter().map(|p| p.1).collect(),
+                    tail_y,
                     syy,
                     full: r.full_drag_area,
                 }
@@ -140,23 +168,30 @@ impl Sums {
         // Its rounding differs from exp(2 ln τ) by an ulp or so; the outer search does not
         // depend on such bits (crate::search::SNAP, tests/fit.rs
         // `rounding_level_perturbations_of_a_record_fit_the_same`).
+        // The `exp` is inlined ([`crate::fastexp`], within an ulp of the library's). The
+        // samples with ln τ = lt − ln C ≥ 0 (g = 1, h = 0) are the tail from `filling` on.
         let inv_c = (-ln_c).exp();
-        for ((&lt, &st), &y) in run.log_scaled_time.iter().zip(&run.scaled_time).zip(&run.y) {
-            let x = lt - ln_c; // ln τ
-            if x >= 0.0 {
-                s.syg += y;
-                s.sgg += 1.0;
-            } else {
-                let tau = st * inv_c;
-                let t2 = tau * tau;
-                let h = (b * x).exp() - t2;
-                s.syg += y * t2;
-                s.syh += y * h;
-                s.sgg += t2 * t2;
-                s.sgh += t2 * h;
-                s.shh += h * h;
-            }
+        let table = crate::fastexp::table();
+        // (`!(lt >= ln_c)`: a NaN ln C takes every sample into the loop and gives NaN sums.)
+        let filling = run.log_scaled_time.partition_point(|&lt| !(lt >= ln_c));
+        let n = run.y.len();
+        for ((&lt, &st), &y) in run.log_scaled_time[..filling]
+            .iter()
+            .zip(&run.scaled_time[..filling])
+            .zip(&run.y[..filling])
+        {
+            let x = lt - ln_c; // ln τ < 0
+            let tau = st * inv_c;
+            let t2 = tau * tau;
+            let h = crate::fastexp::exp_with(table, b * x) - t2;
+            s.syg += y * t2;
+            s.syh += y * h;
+            s.sgg += t2 * t2;
+            s.sgh += t2 * h;
+            s.shh += h * h;
         }
+        s.syg += run.tail_y[filling];
+        s.sgg += (n - filling) as f64;
         s
     }
     /// ⟨y, f⟩ and ⟨f, f⟩ for f = g + A·h.
@@ -194,7 +229,7 @@ pub struct Inner {
 }
 
 /// Solve the inner problem at (B, ln C).
-pub fn solve(data: &Prepared, b: f64, ln_c: f64, grid: &[f64], a_limit: f64) -> Result<Inner, FitError> {
+pub fn solve(data: &Prepared, b: f64, ln_c: f64, grid: &TauGrid, a_limit: f64) -> Result<Inner, FitError> {
     let sums: Vec<Sums> = data.runs.iter().map(|r| Sums::of(r, b, ln_c)).collect();
     let (lo, hi) = feasible_a(b, grid, a_limit);
     let psi = |a: f64| -> f64 {
@@ -224,9 +259,8 @@ pub fn solve(data: &Prepared, b: f64, ln_c: f64, grid: &[f64], a_limit: f64) -> 
 }
 
 /// Every (CdS)₀ known: RSS(A) = const + q·A + ½·P·A², the QP of A under the physical
-/// constraints, solved with clarabel. Each grid constraint is a bound on A, so only the
-/// tightest lower and upper bound (the interval `lo ≤ A ≤ hi`) can be active; they are the
-/// rows passed to the solver (the same feasible set as the full grid, a tenth of the work).
+/// constraints. Each grid constraint is a bound on A, so only the tightest lower and upper
+/// bound (the interval `lo ≤ A ≤ hi`) can be active: the QP is [`quadratic_on_interval`].
 fn known_full_qp(data: &Prepared, sums: &[Sums], lo: f64, hi: f64) -> Result<f64, FitError> {
     let (mut p, mut q) = (0.0, 0.0);
     for (r, s) in data.runs.iter().zip(sums) {
@@ -236,8 +270,39 @@ fn known_full_qp(data: &Prepared, sums: &[Sums], lo: f64, hi: f64) -> Result<f64
     }
     // Scale the objective to order one: the optimum does not change.
     let scale = 1.0 / data.syy.max(f64::MIN_POSITIVE);
-    let x = qp::solve(&[p * scale], &[q * scale], &[1.0, -1.0], &[hi, -lo])?;
-    Ok(x[0])
+    quadratic_on_interval(p * scale, q * scale, lo, hi)
+}
+
+/// The minimiser of `½·p·A² + q·A` on `[lo, hi]`: in closed form ([`closed_form_qp`]) when
+/// its assumptions hold, else the clarabel QP (a flat or concave cost, an empty interval,
+/// non-finite data — where the solver's own diagnosis is the answer).
+pub fn quadratic_on_interval(p: f64, q: f64, lo: f64, hi: f64) -> Result<f64, FitError> {
+    match closed_form_qp(p, q, lo, hi) {
+        Some(a) => Ok(a),
+        None => Ok(qp::solve(&[p], &[q], &[1.0, -1.0], &[hi, -lo])?[0]),
+    }
+}
+
+/// `clamp(−q/p, lo, hi)` when `p > 0`, all finite and `lo ≤ hi`, and the KKT conditions of
+/// the bound-constrained QP hold there as evaluated: the gradient `g = p·A + q` is zero
+/// (interior, `A = −q/p` exactly), or `g ≥ 0` at `A = lo` (the multiplier of `A ≥ lo`), or
+/// `g ≤ 0` at `A = hi`. With `p > 0` the cost is strictly convex, so that point is the unique
+/// minimiser; `None` otherwise (and when rounding makes the sign check fail at a bound).
+pub fn closed_form_qp(p: f64, q: f64, lo: f64, hi: f64) -> Option<f64> {
+    if !(p > 0.0 && p.is_finite() && q.is_finite() && lo.is_finite() && hi.is_finite() && lo <= hi) {
+        return None;
+    }
+    let free = -q / p;
+    if !free.is_finite() {
+        return None;
+    }
+    if free < lo {
+        (p * lo + q >= 0.0).then_some(lo)
+    } else if free > hi {
+        (p * hi + q <= 0.0).then_some(hi)
+    } else {
+        Some(free)
+    }
 }
 
 /// Global minimum of a smooth function of one variable on [lo, hi]: scan, then Brent.
@@ -353,6 +418,75 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The closed form against clarabel on the same inner problems of a record with every
+    /// (CdS)₀ given, over a grid of (B, C) on which the optimum is interior at some points
+    /// and at either physical bound at others.
+    #[test]
+    fn closed_form_qp_matches_clarabel() {
+        let specs = crate::synth::drag_chute_runs(&[20.0, 35.0, 50.0], 200, 1.5, 0.3);
+        let record = crate::synth::record(&specs, 1.0, 3.0, 2.0, 11, true);
+        let data = Prepared::new(&record, 1);
+        let grid = tau_grid();
+        let scale = 1.0 / data.syy;
+        let mut seen = [0; 3]; // at lo, interior, at hi
+        for b in [1.0, 1.4, 1.8, 2.5, 3.0, 3.5, 5.0, 8.0] {
+            for c in [0.5, 1.0, 2.0, 3.0, 6.0] {
+                let ln_c: f64 = f64::ln(c);
+                let sums: Vec<Sums> = data.runs.iter().map(|r| Sums::of(r, b, ln_c)).collect();
+                let (lo, hi) = feasible_a(b, &grid, 100.0);
+                let (mut p, mut q) = (0.0, 0.0);
+                for (r, s) in data.runs.iter().zip(&sums) {
+                    let d = r.full.unwrap();
+                    p += 2.0 * d * d * s.shh * scale;
+                    q += (-2.0 * d * s.syh + 2.0 * d * d * s.sgh) * scale;
+                }
+                let closed = closed_form_qp(p, q, lo, hi).expect("p > 0 here");
+                let clarabel = qp::solve(&[p], &[q], &[1.0, -1.0], &[hi, -lo]).unwrap()[0];
+                assert!(
+                    (closed - clarabel).abs() <= 1e-7 * (1.0 + closed.abs()),
+                    "B {b} C {c}: closed form {closed}, clarabel {clarabel}"
+                );
+                // The cost there is no larger than clarabel's (the exact minimiser).
+                let cost = |a: f64| 0.5 * p * a * a + q * a;
+                assert!(cost(closed) <= cost(clarabel.clamp(lo, hi)) + 1e-15 * cost(closed).abs());
+                seen[if closed == lo {
+                    0
+                } else if closed == hi {
+                    2
+                } else {
+                    1
+                }] += 1;
+            }
+        }
+        assert!(
+            seen.iter().all(|&n| n > 0),
+            "interior and both bounds exercised: {seen:?}"
+        );
+    }
+
+    /// Outside the closed form's assumptions the QP goes to clarabel, and gives its answer:
+    /// a linear cost (p = 0: the minimum is the bound the slope points to), a concave one
+    /// (clarabel refuses it), an empty interval (no physical curve).
+    #[test]
+    fn quadratic_falls_back_to_clarabel_where_the_closed_form_does_not_apply() {
+        assert_eq!(closed_form_qp(0.0, 1.0, -1.0, 2.0), None);
+        let a = quadratic_on_interval(0.0, 1.0, -1.0, 2.0).unwrap();
+        assert!((a + 1.0).abs() < 1e-6, "{a}");
+        let a = quadratic_on_interval(0.0, -1.0, -1.0, 2.0).unwrap();
+        assert!((a - 2.0).abs() < 1e-6, "{a}");
+        assert_eq!(closed_form_qp(-1.0, 0.0, -1.0, 2.0), None);
+        assert!(quadratic_on_interval(-1.0, 0.0, -1.0, 2.0).is_err());
+        assert_eq!(closed_form_qp(1.0, 0.0, 1.0, -1.0), None);
+        assert!(matches!(
+            quadratic_on_interval(1.0, 0.0, 1.0, -1.0),
+            Err(FitError::Solver { .. })
+        ));
+        // Inside them: min ½·2A² − 6A (A = 3) on [−1, 2] → 2, on [4, 5] → 4, on [0, 9] → 3.
+        assert_eq!(closed_form_qp(2.0, -6.0, -1.0, 2.0), Some(2.0));
+        assert_eq!(closed_form_qp(2.0, -6.0, 4.0, 5.0), Some(4.0));
+        assert_eq!(closed_form_qp(2.0, -6.0, 0.0, 9.0), Some(3.0));
     }
 
     #[test]

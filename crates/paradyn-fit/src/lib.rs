@@ -41,6 +41,7 @@ pub mod budget;
 pub mod config_edit;
 pub mod degenerate;
 pub mod error;
+pub mod fastexp;
 pub mod inner;
 pub mod profile;
 pub mod qp;
@@ -284,7 +285,7 @@ pub fn fit_with_progress(
 struct Optimum<'a> {
     record: &'a Record,
     full: &'a inner::Prepared,
-    grid: &'a [f64],
+    grid: &'a inner::TauGrid,
     c_box: (f64, f64),
     b: f64,
     c: f64,
@@ -401,7 +402,7 @@ impl PhysicalA {
     /// interval is symmetric and can reach past it; the profile never does. The profile's
     /// own endpoints are physical (re-optimised over B, possibly just outside B's
     /// interval), so they are never cut. Clips `hull`'s interval of A in place.
-    fn clip(hull: &mut Hull, wald: &Wald, grid: &[f64], a_limit: f64) -> Self {
+    fn clip(hull: &mut Hull, wald: &Wald, grid: &inner::TauGrid, a_limit: f64) -> Self {
         let mut range = physical_a_range(hull.cis[1], grid, a_limit);
         if let Some(p) = hull.profiles[0] {
             range = [range[0].min(p[0]), range[1].max(p[1])];
@@ -441,7 +442,7 @@ struct Wald {
 #[allow(clippy::too_many_arguments)]
 fn wald_intervals(
     full: &inner::Prepared,
-    grid: &[f64],
+    grid: &inner::TauGrid,
     opts: &SearchOptions,
     (a, b, c): (f64, f64, f64),
     se: &[f64],
@@ -645,7 +646,7 @@ fn run_quality(
 /// The union over B in `b_ci` of the physical interval of A ([`inner::feasible_a`]): its
 /// ends are monotone in B on each side of B = 2 (where every |A| ≤ a_limit is physical), so
 /// the ends of `b_ci`, B = 2 when inside, and a fine grid between give it exactly.
-fn physical_a_range(b_ci: [f64; 2], grid: &[f64], a_limit: f64) -> [f64; 2] {
+fn physical_a_range(b_ci: [f64; 2], grid: &inner::TauGrid, a_limit: f64) -> [f64; 2] {
     let (b_lo, b_hi) = (b_ci[0].min(b_ci[1]), b_ci[0].max(b_ci[1]));
     let mut bs: Vec<f64> = (0..=200)
         .map(|k| b_lo + (b_hi - b_lo) * f64::from(k) / 200.0)

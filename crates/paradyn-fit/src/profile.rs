@@ -60,7 +60,7 @@ pub struct Profile {
 #[derive(Clone)]
 pub struct Setup<'a> {
     pub data: &'a Prepared,
-    pub grid: &'a [f64],
+    pub grid: &'a inner::TauGrid,
     pub a_limit: f64,
     pub b_box: (f64, f64),
     pub ln_c_box: (f64, f64),

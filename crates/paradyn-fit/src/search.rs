@@ -81,7 +81,7 @@ pub struct Found {
 
 struct Outer<'a> {
     data: &'a Prepared,
-    grid: &'a [f64],
+    grid: &'a inner::TauGrid,
     a_limit: f64,
     bounds: Box2,
     error: &'a RefCell<Option<FitError>>,
