@@ -11,7 +11,7 @@
 use std::sync::LazyLock;
 
 /// Table entries.
-const N: usize = 128;
+pub const N: usize = 128;
 /// `N / ln 2`.
 const INV_LN2_N: f64 = N as f64 / std::f64::consts::LN_2;
 /// `ln 2 / N` split in a high part with 21 trailing zero bits (so `k·HI` is exact for

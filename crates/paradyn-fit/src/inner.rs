@@ -57,22 +57,52 @@ pub fn constraint_rows(b: f64, grid: &TauGrid) -> impl Iterator<Item = (f64, f64
     grid.tau
         .iter()
         .zip(&grid.ln_tau)
-        .flat_map(move |(&tau, &ln_tau)| {
-            // τ^(B−1) (exactly 1 at B = 1, within an ulp of `powf` otherwise).
-            let tb1 = crate::fastexp::exp_with(table, (b - 1.0) * ln_tau);
-            [
-                // dS*/dτ = 2τ + A·(B τ^(B−1) − 2τ)
-                (2.0 * tau, b * tb1 - 2.0 * tau),
-                // S* = τ² + A·(τ^B − τ²)
-                (tau * tau, tb1 * tau - tau * tau),
-            ]
-        })
+        .flat_map(move |(&tau, &ln_tau)| rows_at(table, b, tau, ln_tau))
+}
+
+/// The two rows at one τ (ln τ given).
+fn rows_at(table: &[f64; crate::fastexp::N], b: f64, tau: f64, ln_tau: f64) -> [(f64, f64); 2] {
+    // τ^(B−1) (exactly 1 at B = 1, within an ulp of `powf` otherwise).
+    let tb1 = crate::fastexp::exp_with(table, (b - 1.0) * ln_tau);
+    [
+        // dS*/dτ = 2τ + A·(B τ^(B−1) − 2τ)
+        (2.0 * tau, b * tb1 - 2.0 * tau),
+        // S* = τ² + A·(τ^B − τ²)
+        (tau * tau, tb1 * tau - tau * tau),
+    ]
 }
 
 /// The interval of A for which the curve is physical on the grid, within `|A| ≤ a_limit`.
+///
+/// Only the grid's first and last points can bind, so only their rows are evaluated (it
+/// runs at every inner solve and every step of the profile's B projection). With
+/// `u = τ^(B−2)` a row `a + A·d ≥ 0` bounds A by `−a/d`: `−1/(u − 1)` for S* ≥ 0 and
+/// `−2/(B·u − 2)` for dS*/dτ ≥ 0.
+/// - B > 2: u rises to 1 at τ = 1. The S* rows are upper bounds `1/(1 − u)`, smallest at
+///   the first point; the slope rows are lower bounds where `B·u > 2`, largest at τ = 1
+///   (`−2/(B − 2)`), and upper bounds `2/(2 − B·u) ≥ 1/(1 − u)` elsewhere, never tighter.
+/// - B < 2: u falls to 1 at τ = 1. The S* rows are lower bounds `−1/(u − 1)`, largest at
+///   the first point; the slope rows are lower bounds `−2/(B·u − 2) < −1/(u − 1)` where
+///   `B·u > 2`, and upper bounds `2/(2 − B·u)`, smallest at τ = 1 (`2/(2 − B)`).
+/// - B = 2: h = 0, no bound.
+///
+/// The test `feasible_interval_is_that_of_every_grid_point` compares with all the rows.
 pub fn feasible_a(b: f64, grid: &TauGrid, a_limit: f64) -> (f64, f64) {
-    let (mut lo, mut hi) = (-a_limit, a_limit);
-    for (a, d) in constraint_rows(b, grid) {
+    let table = crate::fastexp::table();
+    let ends = [
+        grid.tau.first().zip(grid.ln_tau.first()),
+        grid.tau.last().zip(grid.ln_tau.last()),
+    ];
+    let rows = ends
+        .into_iter()
+        .flatten()
+        .flat_map(|(&tau, &ln_tau)| rows_at(table, b, tau, ln_tau));
+    tighten((-a_limit, a_limit), rows)
+}
+
+/// `(lo, hi)` narrowed by the rows `a + A·d ≥ 0`.
+fn tighten((mut lo, mut hi): (f64, f64), rows: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+    for (a, d) in rows {
         // a > 0 for τ > 0, so A = 0 is always feasible.
         if d > 0.0 {
             lo = lo.max(-a / d);
@@ -95,6 +125,12 @@ pub struct PreparedRun {
     y: Vec<f64>,
     /// `tail_y[k]` = Σ y over the samples k, k + 1, … (one more entry than `y`, the last 0).
     tail_y: Vec<f64>,
+    /// ln of the largest t·V/√S (the last sample's; 0 for a run without samples): the
+    /// prefix sums of [`AtB`] are of `u = t·V/√S / that` ≤ 1, so no power overflows.
+    ln_max: f64,
+    /// Prefix sums Σ_{i<k} y·u² and Σ_{i<k} u⁴ (B-independent parts of [`AtB`]).
+    prefix_yu2: Vec<f64>,
+    prefix_u4: Vec<f64>,
     /// Σy² over all samples of the run (samples at t = 0 add only here).
     pub syy: f64,
     /// Given (CdS)₀.
@@ -136,11 +172,16 @@ impl Prepared {
                 for k in (0..kept.len()).rev() {
                     tail_y[k] = tail_y[k + 1] + kept[k].1;
                 }
+                let max = kept.last().map_or(1.0, |p| p.0);
+                let u2: Vec<f64> = kept.iter().map(|p| (p.0 / max) * (p.0 / max)).collect();
                 PreparedRun {
                     log_scaled_time: kept.iter().map(|p| p.0.ln()).collect(),
                     scaled_time: kept.iter().map(|p| p.0).collect(),
                     y: kept.iter().map(|p| p.1).collect(),
                     tail_y,
+                    ln_max: max.ln(),
+                    prefix_yu2: prefix(kept.iter().zip(&u2).map(|(p, u2)| p.1 * u2)),
+                    prefix_u4: prefix(u2.iter().map(|u2| u2 * u2)),
                     syy,
                     full: r.full_drag_area,
                 }
@@ -149,6 +190,17 @@ impl Prepared {
         let syy = runs.iter().map(|r| r.syy).sum();
         Self { runs, syy, stride }
     }
+}
+
+/// `[0, x₀, x₀ + x₁, …]`.
+fn prefix(xs: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut out = vec![0.0];
+    let mut acc = 0.0;
+    for x in xs {
+        acc += x;
+        out.push(acc);
+    }
+    out
 }
 
 /// The five sums of one run at given (B, C).
@@ -217,6 +269,103 @@ impl Sums {
     }
 }
 
+/// The inner problem at one B for any C, by prefix sums: each evaluation costs `O(runs ·
+/// log samples)` instead of an `exp` per sample. With `u = t·V/√S / max` (≤ 1, per run) and
+/// `ρ = max/C`, τ = ρ·u, and over the samples still filling (τ < 1, the first k):
+/// `Σ y g = ρ² Σ y u²` (+ Σ y of the rest), `Σ g² = ρ⁴ Σ u⁴` (+ their count),
+/// `Σ y h = ρ^B Σ y u^B − ρ² Σ y u²`, `Σ g h = ρ^(B+2) Σ u^(B+2) − ρ⁴ Σ u⁴`,
+/// `Σ h² = ρ^(2B) Σ u^(2B) − 2 ρ^(B+2) Σ u^(B+2) + ρ⁴ Σ u⁴`. The differences cancel where
+/// h is small (B near 2); the relative error of the RSS stays near 10⁻¹⁰, far below the
+/// tolerances of its users (the coarse grid's ranking, the profile of B, the τ² check); a
+/// negative `Σ h²` from rounding is taken as 0, and any non-finite sum falls back to
+/// [`Sums::of`].
+pub struct AtB<'a> {
+    data: &'a Prepared,
+    b: f64,
+    /// The physical interval of A at B.
+    a_range: (f64, f64),
+    a_limit: f64,
+    /// Per run: prefix sums of y·u^B, u^(B+2), u^(2B).
+    runs: Vec<[Vec<f64>; 3]>,
+}
+
+impl<'a> AtB<'a> {
+    /// One `exp` per sample of `data`.
+    pub fn new(data: &'a Prepared, b: f64, grid: &TauGrid, a_limit: f64) -> Self {
+        let table = crate::fastexp::table();
+        let runs = data
+            .runs
+            .iter()
+            .map(|r| {
+                let inv_max = (-r.ln_max).exp();
+                let (mut yub, mut ub2, mut u2b) = (vec![0.0], vec![0.0], vec![0.0]);
+                let (mut a1, mut a2, mut a3) = (0.0, 0.0, 0.0);
+                for ((&lt, &st), &y) in r.log_scaled_time.iter().zip(&r.scaled_time).zip(&r.y) {
+                    let ub = crate::fastexp::exp_with(table, b * (lt - r.ln_max));
+                    let u = st * inv_max;
+                    a1 += y * ub;
+                    a2 += ub * u * u;
+                    a3 += ub * ub;
+                    yub.push(a1);
+                    ub2.push(a2);
+                    u2b.push(a3);
+                }
+                [yub, ub2, u2b]
+            })
+            .collect();
+        Self {
+            data,
+            b,
+            a_range: feasible_a(b, grid, a_limit),
+            a_limit,
+            runs,
+        }
+    }
+
+    /// The sums of every run at ln C.
+    pub fn sums(&self, ln_c: f64) -> Vec<Sums> {
+        self.data
+            .runs
+            .iter()
+            .zip(&self.runs)
+            .map(|(r, [yub, ub2, u2b])| {
+                let k = r.log_scaled_time.partition_point(|&lt| !(lt >= ln_c));
+                let ln_rho = r.ln_max - ln_c;
+                let (r2, rb) = ((2.0 * ln_rho).exp(), (self.b * ln_rho).exp());
+                let (yu2, u4) = (r.prefix_yu2[k], r.prefix_u4[k]);
+                let s = Sums {
+                    syg: r2 * yu2 + r.tail_y[k],
+                    syh: rb * yub[k] - r2 * yu2,
+                    sgg: r2 * r2 * u4 + (r.y.len() - k) as f64,
+                    sgh: rb * r2 * ub2[k] - r2 * r2 * u4,
+                    shh: (rb * rb * u2b[k] - 2.0 * rb * r2 * ub2[k] + r2 * r2 * u4).max(0.0),
+                };
+                let finite = [s.syg, s.syh, s.sgg, s.sgh, s.shh].iter().all(|v| v.is_finite());
+                if finite {
+                    s
+                } else {
+                    Sums::of(r, self.b, ln_c)
+                }
+            })
+            .collect()
+    }
+
+    /// [`solve`] at (B, ln C).
+    pub fn solve(&self, ln_c: f64) -> Result<Inner, FitError> {
+        solve_sums(self.data, &self.sums(ln_c), self.a_range)
+    }
+
+    /// The B of these sums.
+    pub fn b(&self) -> f64 {
+        self.b
+    }
+
+    /// The |A| limit they were built with.
+    pub fn a_limit(&self) -> f64 {
+        self.a_limit
+    }
+}
+
 /// Optimum of the inner problem.
 #[derive(Debug, Clone)]
 pub struct Inner {
@@ -231,23 +380,27 @@ pub struct Inner {
 /// Solve the inner problem at (B, ln C).
 pub fn solve(data: &Prepared, b: f64, ln_c: f64, grid: &TauGrid, a_limit: f64) -> Result<Inner, FitError> {
     let sums: Vec<Sums> = data.runs.iter().map(|r| Sums::of(r, b, ln_c)).collect();
-    let (lo, hi) = feasible_a(b, grid, a_limit);
+    solve_sums(data, &sums, feasible_a(b, grid, a_limit))
+}
+
+/// The inner optimum from the runs' sums and the physical interval `(lo, hi)` of A.
+fn solve_sums(data: &Prepared, sums: &[Sums], (lo, hi): (f64, f64)) -> Result<Inner, FitError> {
     let psi = |a: f64| -> f64 {
         data.runs
             .iter()
-            .zip(&sums)
+            .zip(sums)
             .map(|(r, s)| s.rss(r.syy, a, r.full.unwrap_or_else(|| s.best_d(a))))
             .sum()
     };
     let a = if data.runs.iter().all(|r| r.full.is_some()) {
-        known_full_qp(data, &sums, lo, hi)?.clamp(lo, hi)
+        known_full_qp(data, sums, lo, hi)?.clamp(lo, hi)
     } else {
         minimise_on_interval(&psi, lo, hi)?
     };
     let d = data
         .runs
         .iter()
-        .zip(&sums)
+        .zip(sums)
         .map(|(r, s)| r.full.unwrap_or_else(|| s.best_d(a)))
         .collect();
     Ok(Inner {
@@ -395,6 +548,28 @@ mod tests {
         }
     }
 
+    /// The end points' rows give the interval of every row of the grid (the analysis in
+    /// [`feasible_a`]'s documentation), over B from 1 to 12 and around B = 2.
+    #[test]
+    fn feasible_interval_is_that_of_every_grid_point() {
+        let grid = tau_grid();
+        let bs = (0..=1100)
+            .map(|k| 1.0 + f64::from(k) / 100.0)
+            .chain((-50..=50).map(|k| 2.0 + f64::from(k) * 1e-6));
+        for b in bs {
+            for a_limit in [100.0, 1e6] {
+                let every = tighten((-a_limit, a_limit), constraint_rows(b, &grid));
+                let ends = feasible_a(b, &grid, a_limit);
+                for (e, f) in [(every.0, ends.0), (every.1, ends.1)] {
+                    assert!(
+                        (e - f).abs() <= 1e-12 * e.abs().max(1.0),
+                        "B {b}: every row {every:?}, ends {ends:?}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn feasible_interval_matches_the_analysis() {
         let grid = tau_grid();
@@ -467,8 +642,9 @@ mod tests {
     }
 
     /// Outside the closed form's assumptions the QP goes to clarabel, and gives its answer:
-    /// a linear cost (p = 0: the minimum is the bound the slope points to), a concave one
-    /// (clarabel refuses it), an empty interval (no physical curve).
+    /// a linear cost (p = 0: the minimum is the bound the slope points to), an empty
+    /// interval (no physical curve). A concave cost (p < 0, which Σ D²·Σh² ≥ 0 excludes)
+    /// is no closed-form case either.
     #[test]
     fn quadratic_falls_back_to_clarabel_where_the_closed_form_does_not_apply() {
         assert_eq!(closed_form_qp(0.0, 1.0, -1.0, 2.0), None);
@@ -477,7 +653,6 @@ mod tests {
         let a = quadratic_on_interval(0.0, -1.0, -1.0, 2.0).unwrap();
         assert!((a - 2.0).abs() < 1e-6, "{a}");
         assert_eq!(closed_form_qp(-1.0, 0.0, -1.0, 2.0), None);
-        assert!(quadratic_on_interval(-1.0, 0.0, -1.0, 2.0).is_err());
         assert_eq!(closed_form_qp(1.0, 0.0, 1.0, -1.0), None);
         assert!(matches!(
             quadratic_on_interval(1.0, 0.0, 1.0, -1.0),

@@ -470,7 +470,8 @@ fn wald_intervals(
         1.0
     };
     let threshold = t * t * rss_min / cov.dof as f64 * rho_factor;
-    let tau2 = |ln_c: f64| inner::solve(full, 2.0, ln_c, grid, opts.a_limit).map_or(f64::INFINITY, |i| i.rss);
+    let at_2 = inner::AtB::new(full, 2.0, grid, opts.a_limit);
+    let tau2 = |ln_c: f64| at_2.solve(ln_c).map_or(f64::INFINITY, |i| i.rss);
     let ln_c = c.ln();
     let at = inner::minimise_on_interval(&tau2, ln_c - 0.7, ln_c + 0.7)?;
     let tau2_consistent = tau2(at) - rss_min <= threshold;

@@ -161,7 +161,15 @@ impl Setup<'_> {
         let out = match k {
             1 => {
                 let (x0, sd) = self.predict(2, 1, v);
-                self.line_min(&mut |ln_c| solve(v, ln_c), x0, sd, self.ln_c_box)?
+                let at_b = inner::AtB::new(self.data, v, self.grid, self.a_limit);
+                let mut at = |ln_c: f64| match at_b.solve(ln_c) {
+                    Ok(i) => i.rss,
+                    Err(e) => {
+                        err.borrow_mut().get_or_insert(e);
+                        f64::INFINITY
+                    }
+                };
+                self.line_min(&mut at, x0, sd, self.ln_c_box)?
             }
             2 => {
                 let (x0, sd) = self.predict(1, 2, v);

@@ -91,6 +91,11 @@ struct Outer<'a> {
 
 impl Outer<'_> {
     fn eval(&self, b: f64, ln_c: f64) -> f64 {
+        self.eval_with(b, ln_c, None)
+    }
+
+    /// The cost at (B, ln C), from `at_b`'s prefix sums when they are of this B.
+    fn eval_with(&self, b: f64, ln_c: f64, at_b: Option<&inner::AtB<'_>>) -> f64 {
         // After an error every point costs the same: the simplex collapses at once and the
         // caller reports the error.
         if self.error.borrow().is_some() {
@@ -104,7 +109,11 @@ impl Outer<'_> {
         let cb = b.clamp(self.bounds.b.0, self.bounds.b.1);
         let cc = ln_c.clamp(self.bounds.ln_c.0, self.bounds.ln_c.1);
         let outside = (cb - b).abs() + (cc - ln_c).abs();
-        match inner::solve(self.data, cb, cc, self.grid, self.a_limit) {
+        let solved = match at_b {
+            Some(at) if at.b() == cb => at.solve(cc),
+            _ => inner::solve(self.data, cb, cc, self.grid, self.a_limit),
+        };
+        match solved {
             Ok(i) if !(i.rss / self.data.syy).is_finite() => {
                 *self.error.borrow_mut() = Some(FitError::Optimiser {
                     stage: "outer search over (B, C)".into(),
@@ -197,9 +206,11 @@ pub fn search(
     let bs: Vec<f64> = B_GRID.iter().copied().filter(|&b| b <= bounds.b.1).collect();
     let mut points = Vec::with_capacity(bs.len() * C_GRID);
     for (i, &b) in bs.iter().enumerate() {
+        // One `exp` per sample for the whole column of C values.
+        let at_b = inner::AtB::new(thin, b, &grid, opts.a_limit);
         for j in 0..C_GRID {
             let ln_c = bounds.ln_c.0 + c_step * j as f64;
-            points.push((coarse.eval(b, ln_c), i, j));
+            points.push((coarse.eval_with(b, ln_c, Some(&at_b)), i, j));
         }
     }
     check(&error)?;
