@@ -35,6 +35,13 @@ pub fn exp_with(table: &[f64; N], x: f64) -> f64 {
     if !(-700.0..=700.0).contains(&x) {
         return x.exp();
     }
+    exp_in_range(table, x)
+}
+
+/// [`exp_with`] for `x` known to be in [−700, 700] (the caller checks the range of a
+/// whole loop once).
+#[inline(always)]
+pub fn exp_in_range(table: &[f64; N], x: f64) -> f64 {
     let kd = x * INV_LN2_N + SHIFT;
     let k = (kd.to_bits() as i64).wrapping_sub(SHIFT.to_bits() as i64);
     let kd = kd - SHIFT;

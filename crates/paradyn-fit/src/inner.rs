@@ -227,24 +227,66 @@ impl Sums {
         // (`!(lt >= ln_c)`: a NaN ln C takes every sample into the loop and gives NaN sums.)
         let filling = run.log_scaled_time.partition_point(|&lt| !(lt >= ln_c));
         let n = run.y.len();
-        for ((&lt, &st), &y) in run.log_scaled_time[..filling]
-            .iter()
-            .zip(&run.scaled_time[..filling])
-            .zip(&run.y[..filling])
-        {
-            let x = lt - ln_c; // ln τ < 0
-            let tau = st * inv_c;
-            let t2 = tau * tau;
-            let h = crate::fastexp::exp_with(table, b * x) - t2;
-            s.syg += y * t2;
-            s.syh += y * h;
-            s.sgg += t2 * t2;
-            s.sgh += t2 * h;
-            s.shh += h * h;
+        let (lts, sts, ys) = (
+            &run.log_scaled_time[..filling],
+            &run.scaled_time[..filling],
+            &run.y[..filling],
+        );
+        // B·ln τ is monotone over the samples: its ends bound it.
+        let in_range = |x: Option<&f64>| x.is_none_or(|&lt| (-700.0..=700.0).contains(&(b * (lt - ln_c))));
+        if in_range(lts.first()) && in_range(lts.last()) {
+            // Two samples at a time, each sum in two lanes (independent chains).
+            let mut lanes = [Sums::default(); 2];
+            let one = |lane: &mut Sums, lt: f64, st: f64, y: f64| {
+                let tau = st * inv_c;
+                let t2 = tau * tau;
+                let h = crate::fastexp::exp_in_range(table, b * (lt - ln_c)) - t2;
+                lane.add(y, t2, h);
+            };
+            let (lp, sp, yp) = (lts.chunks_exact(2), sts.chunks_exact(2), ys.chunks_exact(2));
+            let rest = (lp.remainder(), sp.remainder(), yp.remainder());
+            for ((l, t), y) in lp.zip(sp).zip(yp) {
+                let [l0, l1] = [l[0], l[1]];
+                let [t0, t1] = [t[0], t[1]];
+                let [y0, y1] = [y[0], y[1]];
+                let [a, b_] = &mut lanes;
+                one(a, l0, t0, y0);
+                one(b_, l1, t1, y1);
+            }
+            if let ([l], [t], [y]) = rest {
+                one(&mut lanes[0], *l, *t, *y);
+            }
+            s = lanes[0].plus(&lanes[1]);
+        } else {
+            for ((&lt, &st), &y) in lts.iter().zip(sts).zip(ys) {
+                let x = lt - ln_c; // ln τ < 0
+                let tau = st * inv_c;
+                let t2 = tau * tau;
+                let h = crate::fastexp::exp_with(table, b * x) - t2;
+                s.add(y, t2, h);
+            }
         }
         s.syg += run.tail_y[filling];
         s.sgg += (n - filling) as f64;
         s
+    }
+    /// One sample with drag area y and g = τ², h = τ^B − τ².
+    #[inline(always)]
+    fn add(&mut self, y: f64, t2: f64, h: f64) {
+        self.syg += y * t2;
+        self.syh += y * h;
+        self.sgg += t2 * t2;
+        self.sgh += t2 * h;
+        self.shh += h * h;
+    }
+    fn plus(&self, o: &Sums) -> Sums {
+        Sums {
+            syg: self.syg + o.syg,
+            syh: self.syh + o.syh,
+            sgg: self.sgg + o.sgg,
+            sgh: self.sgh + o.sgh,
+            shh: self.shh + o.shh,
+        }
     }
     /// ⟨y, f⟩ and ⟨f, f⟩ for f = g + A·h.
     fn yf_ff(&self, a: f64) -> (f64, f64) {
@@ -261,11 +303,21 @@ impl Sums {
     /// The least-squares D ≥ 0 at A.
     pub fn best_d(&self, a: f64) -> f64 {
         let (yf, ff) = self.yf_ff(a);
+        Self::d_of(yf, ff)
+    }
+    fn d_of(yf: f64, ff: f64) -> f64 {
         if yf > 0.0 && ff > 0.0 {
             yf / ff
         } else {
             0.0
         }
+    }
+    /// RSS of the run at A with its (CdS)₀ `full`, or the best D ≥ 0 when that is `None`:
+    /// `rss(syy, a, full.unwrap_or(best_d(a)))` with ⟨y, f⟩, ⟨f, f⟩ formed once.
+    pub fn rss_at(&self, syy: f64, a: f64, full: Option<f64>) -> f64 {
+        let (yf, ff) = self.yf_ff(a);
+        let d = full.unwrap_or_else(|| Self::d_of(yf, ff));
+        syy - 2.0 * d * yf + d * d * ff
     }
 }
 
@@ -389,7 +441,7 @@ fn solve_sums(data: &Prepared, sums: &[Sums], (lo, hi): (f64, f64)) -> Result<In
         data.runs
             .iter()
             .zip(sums)
-            .map(|(r, s)| s.rss(r.syy, a, r.full.unwrap_or_else(|| s.best_d(a))))
+            .map(|(r, s)| s.rss_at(r.syy, a, r.full))
             .sum()
     };
     let a = if data.runs.iter().all(|r| r.full.is_some()) {

@@ -103,7 +103,7 @@ impl Setup<'_> {
                 .iter()
                 .map(|r| {
                     let s = Sums::of(r, b, ln_c);
-                    s.rss(r.syy, a, r.full.unwrap_or_else(|| s.best_d(a)))
+                    s.rss_at(r.syy, a, r.full)
                 })
                 .sum::<f64>()
                 .max(0.0),
