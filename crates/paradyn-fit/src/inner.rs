@@ -295,11 +295,6 @@ impl Sums {
             self.sgg + 2.0 * a * self.sgh + a * a * self.shh,
         )
     }
-    /// RSS of the run at (A, D).
-    pub fn rss(&self, syy: f64, a: f64, d: f64) -> f64 {
-        let (yf, ff) = self.yf_ff(a);
-        syy - 2.0 * d * yf + d * d * ff
-    }
     /// The least-squares D ≥ 0 at A.
     pub fn best_d(&self, a: f64) -> f64 {
         let (yf, ff) = self.yf_ff(a);
@@ -336,7 +331,6 @@ pub struct AtB<'a> {
     b: f64,
     /// The physical interval of A at B.
     a_range: (f64, f64),
-    a_limit: f64,
     /// Per run: prefix sums of y·u^B, u^(B+2), u^(2B).
     runs: Vec<[Vec<f64>; 3]>,
 }
@@ -369,7 +363,6 @@ impl<'a> AtB<'a> {
             data,
             b,
             a_range: feasible_a(b, grid, a_limit),
-            a_limit,
             runs,
         }
     }
@@ -410,11 +403,6 @@ impl<'a> AtB<'a> {
     /// The B of these sums.
     pub fn b(&self) -> f64 {
         self.b
-    }
-
-    /// The |A| limit they were built with.
-    pub fn a_limit(&self) -> f64 {
-        self.a_limit
     }
 }
 
