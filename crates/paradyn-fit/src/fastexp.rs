@@ -15,9 +15,10 @@ pub const N: usize = 128;
 /// `N / ln 2`.
 const INV_LN2_N: f64 = N as f64 / std::f64::consts::LN_2;
 /// `ln 2 / N` split in a high part with 21 trailing zero bits (so `k·HI` is exact for
-/// |k| < 2²¹) and the rest (fdlibm's `ln2_hi`, `ln2_lo` divided by `N`, exact).
-const LN2_N_HI: f64 = 6.931_471_803_691_238_164_90e-1 / N as f64;
-const LN2_N_LO: f64 = 1.908_214_929_270_587_700_02e-10 / N as f64;
+/// |k| < 2²¹) and the rest (fdlibm's `ln2_hi` = 0x3fe62e42fee00000 and `ln2_lo` =
+/// 0x3dea39ef35793c76, divided by `N`, exact).
+const LN2_N_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000) / N as f64;
+const LN2_N_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76) / N as f64;
 /// Adding 1.5·2⁵² rounds to an integer held in the low mantissa bits.
 const SHIFT: f64 = 6_755_399_441_055_744.0;
 

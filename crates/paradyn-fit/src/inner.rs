@@ -137,6 +137,16 @@ pub struct PreparedRun {
     pub full: Option<f64>,
 }
 
+impl PreparedRun {
+    /// How many samples are still filling at ln C (ln τ = lt − ln C < 0): the samples before
+    /// the tail with lt ≥ ln C. A NaN ln C counts every sample (the sums are then NaN).
+    fn filling(&self, ln_c: f64) -> usize {
+        use std::cmp::Ordering::{Equal, Greater};
+        self.log_scaled_time
+            .partition_point(|lt| !matches!(lt.partial_cmp(&ln_c), Some(Greater | Equal)))
+    }
+}
+
 /// The record in the form the inner problem needs; `stride` keeps every n-th sample.
 #[derive(Debug, Clone)]
 pub struct Prepared {
@@ -224,8 +234,7 @@ impl Sums {
         // samples with ln τ = lt − ln C ≥ 0 (g = 1, h = 0) are the tail from `filling` on.
         let inv_c = (-ln_c).exp();
         let table = crate::fastexp::table();
-        // (`!(lt >= ln_c)`: a NaN ln C takes every sample into the loop and gives NaN sums.)
-        let filling = run.log_scaled_time.partition_point(|&lt| !(lt >= ln_c));
+        let filling = run.filling(ln_c);
         let n = run.y.len();
         let (lts, sts, ys) = (
             &run.log_scaled_time[..filling],
@@ -374,7 +383,7 @@ impl<'a> AtB<'a> {
             .iter()
             .zip(&self.runs)
             .map(|(r, [yub, ub2, u2b])| {
-                let k = r.log_scaled_time.partition_point(|&lt| !(lt >= ln_c));
+                let k = r.filling(ln_c);
                 let ln_rho = r.ln_max - ln_c;
                 let (r2, rb) = ((2.0 * ln_rho).exp(), (self.b * ln_rho).exp());
                 let (yu2, u4) = (r.prefix_yu2[k], r.prefix_u4[k]);
