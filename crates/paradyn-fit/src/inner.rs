@@ -644,6 +644,29 @@ mod tests {
         }
     }
 
+    /// `AtB`'s prefix sums against the direct sums ([`Sums::of`], tied to their definitions
+    /// above) on a record with noise: the RSS of the inner optimum agrees to 1e-9 relative
+    /// for B on both sides of 2, at 2 (where h vanishes and the differences cancel) and up
+    /// to 12, and C from where every sample is filling to where most are past τ = 1.
+    #[test]
+    fn prefix_sums_at_fixed_b_match_the_direct_sums() {
+        let specs = crate::synth::drag_chute_runs(&[20.0, 35.0, 50.0], 300, 1.5, 0.3);
+        let record = crate::synth::record(&specs, 1.0, 3.0, 2.0, 5, false);
+        let data = Prepared::new(&record, 1);
+        let grid = tau_grid();
+        let mut worst: f64 = 0.0;
+        for b in [1.0, 1.5, 1.99, 2.0, 2.01, 3.0, 6.0, 12.0] {
+            let at = AtB::new(&data, b, &grid, 100.0);
+            for c in [0.3, 0.8, 1.5, 2.0, 3.0, 8.0] {
+                let ln_c: f64 = f64::ln(c);
+                let direct = solve(&data, b, ln_c, &grid, 100.0).unwrap().rss;
+                let prefix = at.solve(ln_c).unwrap().rss;
+                worst = worst.max((prefix - direct).abs() / direct);
+            }
+        }
+        assert!(worst <= 1e-9, "largest relative difference of the RSS {worst:e}");
+    }
+
     /// The closed form against clarabel on the same inner problems of a record with every
     /// (CdS)₀ given, over a grid of (B, C) on which the optimum is interior at some points
     /// and at either physical bound at others.
