@@ -358,7 +358,7 @@ impl<const N: usize> Rosenbrock<N> {
     /// limits). `f` at the new point is evaluated by [`Rhs::eval_step_end`] once per accepted
     /// attempt, then [`Rhs::step_accepted`].
     pub fn step<R: Rhs<N>>(&mut self, t_end: f64, rhs: &mut R) -> Result<Hermite<N>, OdeError> {
-        let (max_rejections, limit) = (self.settings.max_rejections, self.settings.max_steps);
+        let limit = self.settings.max_steps;
         if self.stats.steps >= limit {
             return Err(OdeError::StepLimit { t: self.t, limit });
         }
@@ -386,29 +386,41 @@ impl<const N: usize> Rosenbrock<N> {
                     }
                 }
             }
-            self.stats.rejected += 1;
             rejections += 1;
-            if rejections >= max_rejections {
-                return Err(OdeError::TooManyRejections {
-                    t: self.t,
-                    h,
-                    rejections,
-                });
-            }
-            // A rejection with an old Jacobian retries with a fresh one.
-            if !self.jac_fresh {
-                self.refresh_jacobian(rhs);
-            }
-            self.h = match error {
-                Some(err) => h * (SAFETY * err.powf(-EXPO)).clamp(FAC_MIN, 1.0),
-                None => h * FAC_MIN,
-            };
-            if self.h < h_min {
-                return Err(match error {
-                    Some(_) => OdeError::StepSizeTooSmall { t: self.t, h: self.h },
-                    None => OdeError::NonFinite { t: self.t },
-                });
-            }
+            self.reject(h, h_min, error, rejections, rhs)?;
+        }
+    }
+
+    /// After a rejected attempt of size `h` (`error`: its finite error norm, `None` if it was
+    /// not finite or `I − hγJ` singular): count it, refresh an old Jacobian, shrink the step.
+    /// An error past [`Settings::max_rejections`] or below the collapse size `h_min`.
+    fn reject<R: Rhs<N>>(
+        &mut self,
+        h: f64,
+        h_min: f64,
+        error: Option<f64>,
+        rejections: usize,
+        rhs: &mut R,
+    ) -> Result<(), OdeError> {
+        let t = self.t;
+        self.stats.rejected += 1;
+        if rejections >= self.settings.max_rejections {
+            return Err(OdeError::TooManyRejections { t, h, rejections });
+        }
+        // A rejection with an old Jacobian retries with a fresh one.
+        if !self.jac_fresh {
+            self.refresh_jacobian(rhs);
+        }
+        self.h = match error {
+            Some(err) => h * (SAFETY * err.powf(-EXPO)).clamp(FAC_MIN, 1.0),
+            None => h * FAC_MIN,
+        };
+        if self.h >= h_min {
+            Ok(())
+        } else if error.is_some() {
+            Err(OdeError::StepSizeTooSmall { t, h: self.h })
+        } else {
+            Err(OdeError::NonFinite { t })
         }
     }
 
