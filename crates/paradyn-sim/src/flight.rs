@@ -1491,7 +1491,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 )
             }),
             stall: stall_speed(self.m.solver.atol),
-            steps: [None, None, None],
+            steps: Ring::default(),
             prev_acc: [aux.ax, aux.ah, aux.ay],
             jhist: [f64::NEG_INFINITY, j0],
             chord: 0.0,
@@ -1611,7 +1611,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         track.chord = da2.sqrt() / (t_end - t_old).max(1e-300);
         track.prev_acc = [aux.ax, aux.ah, aux.ay];
         let steps = &mut track.steps;
-        *steps = [steps[1], steps[2], Some(dense)];
+        steps.push(dense);
         const NONE: f64 = f64::NEG_INFINITY;
         for q in 0..b.tracked.len() {
             if !b.tracked[q] {
@@ -1621,7 +1621,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             let c = b.end_samples[q];
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
-                let lo = steps[1].map_or(t_old, |d| d.span().0);
+                let lo = steps.get(1).map_or(t_old, |d| d.span().0);
                 self.refine_sample(cfg, env, steps, q, lo, t_end, &mut b.scratch, mass);
             }
             // `c`, the left limit at the piece's end, rising into it.
@@ -1650,9 +1650,9 @@ impl<'a, const N: usize> Sim<'a, N> {
         const NONE: f64 = f64::NEG_INFINITY;
         let (steps, t_piece, chord) = (&track.steps, track.t_piece, track.chord);
         let [ja, jb] = track.jhist;
-        let piece_lo = |d: Option<D>| d.map_or(t_old, |d| d.span().0);
+        let piece_lo = |d: Option<&D>| d.map_or(t_old, |d| d.span().0);
         if is_local_max(ja, jb, chord) && jb + 2.0 * spread(ja, jb, chord) >= self.peak_jerk.value {
-            let lo = piece_lo(steps[0].or(steps[1]));
+            let lo = piece_lo(steps.get(0).or(steps.get(1)));
             self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
         }
         if last {
@@ -1664,7 +1664,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 };
             }
             if is_local_max(jb, chord, je) && chord + 2.0 * spread(jb, chord, je) >= self.peak_jerk.value {
-                let lo = piece_lo(steps[1]);
+                let lo = piece_lo(steps.get(1));
                 self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
             }
             if is_local_max(chord, je, NONE) && je + 2.0 * spread(chord, je, NONE) >= self.peak_jerk.value {
@@ -1770,7 +1770,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        steps: &[Option<D>; 3],
+        steps: &Ring<D>,
         q: usize,
         lo: f64,
         hi: f64,
@@ -1780,8 +1780,9 @@ impl<'a, const N: usize> Sim<'a, N> {
         if hi <= lo {
             return;
         }
+        let steps = steps.newest_first();
         let (tq, vq) = ode::maximize(
-            |t| quantity_at(cfg, env, t, &state_at(steps, t), q, scratch),
+            |t| quantity_at(cfg, env, t, &state_at(&steps, t), q, scratch),
             lo,
             hi,
             // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-4
@@ -1805,7 +1806,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        steps: &[Option<D>; 3],
+        steps: &Ring<D>,
         lo: f64,
         hi: f64,
         t_piece: f64,
@@ -1816,7 +1817,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
         // The piece's own ends are evaluated by the caller, from the exact states there (the
         // interpolant's state at a root may sit on the other side of a wind-table knot).
-        let j = |t: f64| jerk_at(cfg, env, t, &state_at(steps, t), t_piece, hi, scratch);
+        let steps = steps.newest_first();
+        let j = |t: f64| jerk_at(cfg, env, t, &state_at(&steps, t), t_piece, hi, scratch);
         // 1e-3 of the window: the value is off by ~1e-6 relative (quadratic near a maximum).
         let best = ode::maximize(j, lo, hi, 1e-3 * (hi - lo), 60);
         if best.1 > self.peak_jerk.value {
@@ -2013,8 +2015,8 @@ struct PieceTrack<D, const N: usize> {
     awaiting_air: bool,
     /// [`stall_speed`] of the solver's `atol`.
     stall: f64,
-    /// The dense outputs of the last three steps, newest last.
-    steps: [Option<D>; 3],
+    /// The dense outputs of the last three steps.
+    steps: Ring<D>,
     /// `(ax, ah, ay)` at the last step end.
     prev_acc: [f64; 3],
     /// The jerk's last two samples (the piece's start value, then step chords).
@@ -2066,7 +2068,7 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
     (tr0, why, level): (f64, Stop, f64),
     (t_old, y_old, f_old): (f64, [f64; N], [f64; N]),
     t_next: f64,
-    steps: &mut [Option<S::Dense>; 3],
+    steps: &mut Ring<S::Dense>,
     dense: &mut S::Dense,
 ) -> Result<(f64, [f64; N])> {
     let mut tr = tr0;
@@ -2081,7 +2083,7 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
         if stage_full {
             // The redo may take several steps: the earlier ones join the ring.
             if d.span().0 > t_old {
-                *steps = [steps[1], steps[2], Some(*dense)];
+                steps.push(*dense);
             }
             *dense = d;
         }
@@ -2152,10 +2154,54 @@ fn spread(a: f64, b: f64, c: f64) -> f64 {
     d(a) + d(c)
 }
 
+/// The dense outputs of the last three steps of a piece, kept in place (a push overwrites
+/// the oldest; nothing is shifted).
+#[derive(Debug, Clone, Copy)]
+struct Ring<D> {
+    slots: [Option<D>; 3],
+    /// The slot of the oldest entry, where the next push goes.
+    head: usize,
+}
+
+impl<D> Default for Ring<D> {
+    fn default() -> Self {
+        Self {
+            slots: [None, None, None],
+            head: 0,
+        }
+    }
+}
+
+impl<D> Ring<D> {
+    /// Add the newest step, dropping the oldest.
+    fn push(&mut self, d: D) {
+        self.slots[self.head] = Some(d);
+        self.head = (self.head + 1) % 3;
+    }
+
+    /// Entry `i`: 0 the oldest, 2 the newest.
+    fn get(&self, i: usize) -> Option<&D> {
+        self.slots[(self.head + i) % 3].as_ref()
+    }
+
+    /// The entries newest first (the empty slots last).
+    fn newest_first(&self) -> [Option<&D>; 3] {
+        let mut out = [None; 3];
+        let mut n = 0;
+        for i in (0..3).rev() {
+            if let Some(d) = self.get(i) {
+                out[n] = Some(d);
+                n += 1;
+            }
+        }
+        out
+    }
+}
+
 /// The state at `t` from whichever of the steps' dense outputs covers it (newest first).
-fn state_at<const N: usize, D: Interpolant<N>>(steps: &[Option<D>; 3], t: f64) -> [f64; N] {
+fn state_at<const N: usize, D: Interpolant<N>>(steps: &[Option<&D>; 3], t: f64) -> [f64; N] {
     let mut last = None;
-    for d in steps.iter().rev().flatten() {
+    for d in steps.iter().flatten() {
         if t >= d.span().0 {
             return d.at(t);
         }
