@@ -240,7 +240,7 @@ fn normal(ex: f64, ey: f64, eh: f64) -> [f64; 3] {
 /// The right-hand side of MODEL.md's equations of motion, filling `aux`.
 #[inline]
 fn rhs<const N: usize>(cfg: &Config, env: &Env, t: f64, y: &[f64; N], dy: &mut [f64; N], aux: &mut Aux) {
-    let p = rhs_core::<N>(cfg, env, t, y, dy, aux);
+    let p = rhs_core::<N>(cfg, env, t, y, dy, aux, false);
     loads_at::<N>(cfg, &p, aux);
 }
 
@@ -254,13 +254,18 @@ fn rhs_light<const N: usize>(
     dy: &mut [f64; N],
     aux: &mut Aux,
 ) {
-    rhs_core::<N>(cfg, env, t, y, dy, aux);
+    rhs_core::<N>(cfg, env, t, y, dy, aux, false);
 }
 
 /// The integrator's stages light; at a step's new point (`Rhs::eval_step_end`) the
 /// quantities the loads need are kept, and the loads and load factor are computed from them
 /// only when the step is accepted (`Rhs::step_accepted`), not on rejected tries: after an
 /// accepted step `aux` holds the loads and load factor at the step's end.
+///
+/// A stage above the atmosphere's top has a non-finite derivative, so the attempt is rejected
+/// and retried smaller (a trial stage may probe there; an accepted state never lies there);
+/// `aux.out_of_atmosphere` records that one did, so that a step that cannot avoid it (the
+/// store climbs out) is reported as [`Error::OutOfAtmosphere`] ([`step_within_atmosphere`]).
 struct StepRhs<'a> {
     cfg: &'a Config,
     env: &'a Env<'a>,
@@ -283,11 +288,11 @@ impl<'a> StepRhs<'a> {
 impl<const N: usize> Rhs<N> for StepRhs<'_> {
     #[inline]
     fn eval(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        rhs_light(self.cfg, self.env, t, y, dy, self.aux);
+        rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
     }
     #[inline]
     fn eval_step_end(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        self.end = rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux);
+        self.end = rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
     }
     #[inline]
     fn step_accepted(&mut self) {
@@ -321,7 +326,9 @@ struct Point {
 
 /// `(ẋ, ḣ, v̇x, v̇h)` of the planar state, `(ẋ, ḣ, v̇x, v̇h, ẏ, v̇y, σ̇)` of the 3-D one. For the
 /// planar state every operation is model 1's (the crossrange terms are not formed). Sets
-/// `aux.out_of_atmosphere` above the atmosphere's top; returns what [`loads_at`] needs.
+/// `aux.out_of_atmosphere` above the atmosphere's top, where it evaluates with the density
+/// at the top, or (`nan_above_top`, an integrator's stage) a NaN density, which makes the
+/// derivative NaN and the attempt rejected. Returns what [`loads_at`] needs.
 #[inline(always)]
 fn rhs_core<const N: usize>(
     cfg: &Config,
@@ -330,15 +337,20 @@ fn rhs_core<const N: usize>(
     y: &[f64; N],
     dy: &mut [f64; N],
     aux: &mut Aux,
+    nan_above_top: bool,
 ) -> Point {
     let (h, vx, vh) = (y[1], y[2], y[3]);
     let (rho, drho) = match env.atm.density(h) {
         Some(d) => d,
         None => {
             aux.out_of_atmosphere = true;
-            env.atm
-                .density(Z_TOP - env.atm.ground_elevation())
-                .unwrap_or((1e-3, 0.0))
+            if nan_above_top {
+                (f64::NAN, f64::NAN)
+            } else {
+                env.atm
+                    .density(Z_TOP - env.atm.ground_elevation())
+                    .unwrap_or((1e-3, 0.0))
+            }
         }
     };
     let (w, dwdh) = wind_at::<N>(env, h);
@@ -467,7 +479,7 @@ fn quantity_at<const N: usize>(
     aux: &mut Aux,
 ) -> f64 {
     let mut dy = [0.0; N];
-    let p = rhs_core::<N>(cfg, env, t, y, &mut dy, aux);
+    let p = rhs_core::<N>(cfg, env, t, y, &mut dy, aux, false);
     if q == 0 {
         return load_factor::<N>(&p);
     }
@@ -1348,15 +1360,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 });
             }
             let (t_old, y_old, f_old) = ode.point();
-            let mut dense = ode.step(t_next, &mut StepRhs::new(cfg, env, aux))?;
-            if aux.out_of_atmosphere {
-                self.stats = add(self.stats, ode.work());
-                let (t_fail, y_fail, _) = ode.point();
-                return Err(Error::OutOfAtmosphere {
-                    time: t_fail,
-                    altitude: y_fail[1] + m.atmosphere.ground_elevation(),
-                });
-            }
+            let mut dense = step_within_atmosphere(&mut ode, t_next, cfg, env, aux)?;
             // aux is filled below at the point where this step ends (step end or root).
             let (t_new, y_new, _) = ode.point();
             let root = self.earliest_root(
@@ -1420,13 +1424,17 @@ impl<'a, const N: usize> Sim<'a, N> {
             f0[IVY] = aux.ay;
             f0[IS] = aux.air_speed;
         }
-        Ok(S::start(
+        let ode = S::start(
             settings,
             self.t,
             self.y,
             f0,
             &mut |t, y: &[f64; N], dy: &mut [f64; N]| rhs_light(cfg, env, t, y, dy, aux),
-        )?)
+        )?;
+        // A starting-step probe above the top only sizes the first step (with the density
+        // at the top); the steps themselves reject such stages ([`StepRhs`]).
+        aux.out_of_atmosphere = false;
+        Ok(ode)
     }
 
     /// Fill the piece's buffers: the armed height triggers, the tracked quantities with
@@ -2050,6 +2058,31 @@ fn knot_side<const N: usize>(y_start: &[f64; N], k: f64) -> f64 {
     }
 }
 
+/// One accepted step of `ode` to at most `t_end` with [`StepRhs`]. A step that fails after
+/// its attempts probed above the atmosphere's top (shrinking did not keep them below it: the
+/// store climbs out) is [`Error::OutOfAtmosphere`] at the last accepted point.
+fn step_within_atmosphere<S: Stepper<N>, const N: usize>(
+    ode: &mut S,
+    t_end: f64,
+    cfg: &Config,
+    env: &Env,
+    aux: &mut Aux,
+) -> Result<S::Dense> {
+    let step = ode.step(t_end, &mut StepRhs::new(cfg, env, aux));
+    let outside = std::mem::take(&mut aux.out_of_atmosphere);
+    match step {
+        Ok(d) => Ok(d),
+        Err(_) if outside => {
+            let (time, y, _) = ode.point();
+            Err(Error::OutOfAtmosphere {
+                time,
+                altitude: y[1] + env.atm.ground_elevation(),
+            })
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
 /// Land on a root found in the step from `start = (t_old, y_old, f_old)`: redo the step from
 /// its start to the root with the error-controlled 5th-order formula (the interpolant, 4th
 /// order, locates the root; the step gives the state there — restarting from the interpolant
@@ -2079,7 +2112,7 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
         if ode.point().0 >= tr {
             break;
         }
-        let d = ode.step(tr, &mut StepRhs::new(cfg, env, aux))?;
+        let d = step_within_atmosphere(ode, tr, cfg, env, aux)?;
         if stage_full {
             // The redo may take several steps: the earlier ones join the ring.
             if d.span().0 > t_old {

@@ -433,3 +433,47 @@ fn bad_model_2_input_is_refused_naming_the_field() {
         assert!(e.contains(field), "{field}: {e}");
     }
 }
+
+/// A store released `dz` below the ISA's top (20 km, ground at sea level) at `speed` and
+/// `angle`, with no parachute.
+fn near_the_top(dz: f64, speed: f64, angle: f64) -> Value {
+    let mut v = sirac();
+    v["release"] = json!({
+        "altitude": format!("{} m", 20_000.0 - dz),
+        "velocity": format!("{speed} m/s"),
+        "angle": format!("{angle} deg"),
+    });
+    v["parachutes"] = json!([]);
+    v["sequence"] = json!([]);
+    v
+}
+
+#[test]
+fn a_store_climbing_out_of_the_atmosphere_is_an_error_where_it_leaves() {
+    // 400 m/s straight up from 19 km: in vacuum it would climb v²/2g ≈ 8.2 km; the drag
+    // (≈ 60 N against a 686 N weight) cannot hold it below the top, reached after
+    // t ≈ (v − √(v² − 2g·1000 m))/g ≈ 2.55 s (vacuum; the drag makes it a little later).
+    let v = near_the_top(1000.0, 400.0, 90.0);
+    let m = Model::from_value(&v).unwrap();
+    match fly_summary(&m) {
+        Err(paradyn_sim::Error::OutOfAtmosphere { time, altitude }) => {
+            assert!((2.5..2.7).contains(&time), "left at t = {time} s");
+            assert!((19_990.0..=20_000.0).contains(&altitude), "left at {altitude} m");
+        }
+        other => panic!("expected OutOfAtmosphere, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_trial_stage_above_the_top_is_a_rejected_step_not_an_error() {
+    // Released 0.5 m below the top climbing at 3 m/s (apex 3²/2g = 0.459 m higher in vacuum,
+    // lower with drag): the store never leaves the atmosphere, but a step's trial stages
+    // may probe above it.
+    for tol in [1e-3, 1e-6, 1e-10] {
+        let mut v = near_the_top(0.5, 3.0, 90.0);
+        v["solver"] = json!({"rtol": tol, "atol": tol});
+        let s = fly(&v);
+        // Longer than a vacuum fall from the release height (it climbs first; drag slows it).
+        assert!(s.impact.time > (2.0 * 19_999.5 / 9.80665f64).sqrt(), "{tol}: {:?}", s.impact);
+    }
+}
