@@ -612,6 +612,8 @@ struct Sim<'a, const N: usize> {
     samples: Vec<Sample>,
     /// Intervals in which the store moved with the air (a backward thrust held Va = 0).
     hovers: Vec<(f64, f64)>,
+    /// The last piece's next step-size proposal, the next piece's first step.
+    carried_step: Option<f64>,
 }
 
 /// Tolerance for "due at this instant" comparisons of breakpoint times.
@@ -686,6 +688,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             sampling: 0,
             samples: Vec::new(),
             hovers: Vec::new(),
+            carried_step: None,
         }
     }
 
@@ -1180,6 +1183,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             self.segments += 1;
             let hover = is_retro(cfg) && self.air_speed(&self.y) <= stall_speed(m.solver.atol);
             let (t_stop, y_stop, why) = if hover {
+                self.carried_step = None;
                 self.hover(cfg, &env, t_next, &aux)
             } else {
                 match m.solver.method {
@@ -1402,6 +1406,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
             if let Some(why) = stop {
                 self.stats = add(self.stats, ode.work());
+                self.carried_step = ode.proposal();
                 self.buf = b;
                 return Ok((t_end, y_end, why));
             }
@@ -1424,13 +1429,11 @@ impl<'a, const N: usize> Sim<'a, N> {
             f0[IVY] = aux.ay;
             f0[IS] = aux.air_speed;
         }
-        let ode = S::start(
-            settings,
-            self.t,
-            self.y,
-            f0,
-            &mut |t, y: &[f64; N], dy: &mut [f64; N]| rhs_light(cfg, env, t, y, dy, aux),
-        )?;
+        let mut probe = |t, y: &[f64; N], dy: &mut [f64; N]| rhs_light(cfg, env, t, y, dy, aux);
+        let ode = match self.carried_step {
+            Some(h) => S::resume(settings, self.t, self.y, f0, h, &mut probe)?,
+            None => S::start(settings, self.t, self.y, f0, &mut probe)?,
+        };
         // A starting-step probe above the top only sizes the first step (with the density
         // at the top); the steps themselves reject such stages ([`StepRhs`]).
         aux.out_of_atmosphere = false;

@@ -580,6 +580,24 @@ pub trait Stepper<const N: usize>: Sized {
         f0: [f64; N],
         rhs: &mut R,
     ) -> Result<Self, OdeError>;
+    /// Start at `(t, y)` with `f0 = f(t, y)` and the first step `h` carried from the last
+    /// integrator ([`Stepper::proposal`], across a breakpoint): no starting-step estimate.
+    /// A stepper that does not carry steps starts afresh.
+    fn resume<R: Rhs<N>>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        h: f64,
+        rhs: &mut R,
+    ) -> Result<Self, OdeError> {
+        let _ = h;
+        Self::start(settings, t, y, f0, rhs)
+    }
+    /// The step size this stepper would try next, to carry into the next one (`None`: none).
+    fn proposal(&self) -> Option<f64> {
+        None
+    }
     /// One accepted step, never past `t_end`; the last lands on `t_end` exactly. After it the
     /// last [`Rhs::eval_step_end`] call was at the step's end.
     fn step<R: Rhs<N>>(&mut self, t_end: f64, rhs: &mut R) -> Result<Self::Dense, OdeError>;
@@ -612,6 +630,25 @@ impl<T: Tableau<N>, const N: usize> Stepper<N> for Rk<T, N> {
         rhs: &mut R,
     ) -> Result<Self, OdeError> {
         Self::with_derivative(settings, t, y, f0, rhs)
+    }
+    #[inline]
+    fn resume<R: Rhs<N>>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        h: f64,
+        rhs: &mut R,
+    ) -> Result<Self, OdeError> {
+        if h.is_finite() && h > 0.0 {
+            Self::with_step(settings, t, y, f0, h)
+        } else {
+            Self::with_derivative(settings, t, y, f0, rhs)
+        }
+    }
+    #[inline]
+    fn proposal(&self) -> Option<f64> {
+        Some(self.h)
     }
     #[inline]
     fn step<R: Rhs<N>>(&mut self, t_end: f64, rhs: &mut R) -> Result<Self::Dense, OdeError> {

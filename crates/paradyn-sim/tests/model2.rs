@@ -477,3 +477,31 @@ fn a_trial_stage_above_the_top_is_a_rejected_step_not_an_error() {
         assert!(s.impact.time > (2.0 * 19_999.5 / 9.80665f64).sqrt(), "{tol}: {:?}", s.impact);
     }
 }
+
+#[test]
+fn a_breakpoint_in_the_steady_descent_costs_one_step() {
+    // An event with no action at 18 s, in the fully-open descent where the steps are about a
+    // second long: the next piece starts with the step the last one proposed, so the split
+    // costs one step (the step that reached 18 s is cut there; the rest go on as before), six
+    // evaluations of Dormand–Prince 5(4), and no starting-step estimate (one evaluation and
+    // steps growing again from its guess: two more steps, 13 more evaluations, before).
+    let plain = sirac();
+    let mut split = sirac();
+    split["sequence"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"name": "nothing", "trigger": {"time": "18 s"}, "actions": []}));
+    let (a, b) = (fly(&plain), fly(&split));
+    assert_eq!(b.solver.segments, a.solver.segments + 1);
+    let (sa, sb) = (&a.solver, &b.solver);
+    assert!(
+        sb.steps <= sa.steps + 1 && sb.rhs_evaluations <= sa.rhs_evaluations + 6,
+        "with the breakpoint {} steps, {} evaluations; without {}, {}",
+        sb.steps,
+        sb.rhs_evaluations,
+        sa.steps,
+        sa.rhs_evaluations
+    );
+    // Both at the default tolerance 1e-6: they agree to a few times it.
+    close(b.impact.time, a.impact.time, 1e-5, "impact time");
+}
