@@ -1397,7 +1397,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             };
             let last = stop.is_some();
             self.step_peaks(cfg, env, &mut b, &mut track, dense, (t_old, t_end), last, aux);
-            self.step_jerk(cfg, env, &mut track, (t_old, t_end), &y_end, last, &mut b.scratch);
+            self.step_jerk(cfg, env, &mut track, (t_old, t_end), (&y_end, aux), last, &mut b.scratch);
             if self.sampling > 0 {
                 self.sample_step(cfg, env, &b, &track, &dense, (t_old, &y_old), (t_end, &y_end));
             }
@@ -1422,13 +1422,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         settings: Settings,
         aux: &mut Aux,
     ) -> Result<S> {
-        let mut f0 = [0.0; N];
-        f0[..4].copy_from_slice(&[self.y[2], self.y[3], aux.ax, aux.ah]);
-        if N != PLANAR {
-            f0[IY] = self.y[IVY];
-            f0[IVY] = aux.ay;
-            f0[IS] = aux.air_speed;
-        }
+        let f0 = derivative(&self.y, aux);
         let mut probe = |t, y: &[f64; N], dy: &mut [f64; N]| rhs_light(cfg, env, t, y, dy, aux);
         let ode = match self.carried_step {
             Some(h) => S::resume(settings, self.t, self.y, f0, h, &mut probe)?,
@@ -1481,7 +1475,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         scratch: &mut Aux,
     ) -> PieceTrack<D, N> {
         let t_piece = self.t;
-        let j0 = jerk_at(cfg, env, t_piece, &self.y, t_piece, t_next, scratch);
+        let f0 = derivative(&self.y, aux);
+        let j0 = jerk_with(cfg, env, t_piece, &self.y, &f0, t_piece, t_next, scratch);
         if j0 > self.peak_jerk.value {
             self.peak_jerk = Peak {
                 value: j0,
@@ -1654,7 +1649,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         track: &mut PieceTrack<D, N>,
         (t_old, t_end): (f64, f64),
-        y_end: &[f64; N],
+        (y_end, aux): (&[f64; N], &Aux),
         last: bool,
         scratch: &mut Aux,
     ) {
@@ -1667,7 +1662,8 @@ impl<'a, const N: usize> Sim<'a, N> {
             self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
         }
         if last {
-            let je = jerk_at(cfg, env, t_end, y_end, t_piece, t_end, scratch);
+            let f_end = derivative(y_end, aux);
+            let je = jerk_with(cfg, env, t_end, y_end, &f_end, t_piece, t_end, scratch);
             if je > self.peak_jerk.value {
                 self.peak_jerk = Peak {
                     value: je,
@@ -2261,6 +2257,21 @@ fn jerk_at<const N: usize>(
 ) -> f64 {
     let mut f = [0.0; N];
     rhs_light(cfg, env, t, y, &mut f, aux);
+    jerk_with(cfg, env, t, y, &f, lo, hi, aux)
+}
+
+/// [`jerk_at`] with `f = f(t, y)` known (at a piece's ends, from its full evaluation).
+#[allow(clippy::too_many_arguments)]
+fn jerk_with<const N: usize>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; N],
+    f: &[f64; N],
+    lo: f64,
+    hi: f64,
+    aux: &mut Aux,
+) -> f64 {
     let d = (1e-6 * t.abs().max(1.0)).min((hi - lo) / 8.0);
     if d <= 0.0 {
         return 0.0;
@@ -2290,6 +2301,18 @@ fn jerk_at<const N: usize>(
     } else {
         (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt()
     }
+}
+
+/// `f(t, y)` from the evaluation `aux` at `(t, y)` (it holds the accelerations and `Va`).
+fn derivative<const N: usize>(y: &[f64; N], aux: &Aux) -> [f64; N] {
+    let mut f = [0.0; N];
+    f[..4].copy_from_slice(&[y[2], y[3], aux.ax, aux.ah]);
+    if N != PLANAR {
+        f[IY] = y[IVY];
+        f[IVY] = aux.ay;
+        f[IS] = aux.air_speed;
+    }
+    f
 }
 
 /// A second-order Taylor step of the state over `dt` with derivative `f`: positions by
