@@ -1424,7 +1424,10 @@ impl<'a, const N: usize> Sim<'a, N> {
     ) -> Result<S> {
         let f0 = derivative(&self.y, aux);
         let mut probe = |t, y: &[f64; N], dy: &mut [f64; N]| rhs_light(cfg, env, t, y, dy, aux);
-        let ode = match self.carried_step {
+        // A stage filling from this instant changes the loads faster than the last piece's
+        // steps saw: its piece estimates its first step afresh.
+        let filling = cfg.terms.iter().any(|term| term.filling.is_some());
+        let ode = match self.carried_step.filter(|_| !filling) {
             Some(h) => S::resume(settings, self.t, self.y, f0, h, &mut probe)?,
             None => S::start(settings, self.t, self.y, f0, &mut probe)?,
         };
