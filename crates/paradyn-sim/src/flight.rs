@@ -1397,7 +1397,15 @@ impl<'a, const N: usize> Sim<'a, N> {
             };
             let last = stop.is_some();
             self.step_peaks(cfg, env, &mut b, &mut track, dense, (t_old, t_end), last, aux);
-            self.step_jerk(cfg, env, &mut track, (t_old, t_end), (&y_end, aux), last, &mut b.scratch);
+            self.step_jerk(
+                cfg,
+                env,
+                &mut track,
+                (t_old, t_end),
+                (&y_end, aux),
+                last,
+                &mut b.scratch,
+            );
             if self.sampling > 0 {
                 self.sample_step(cfg, env, &b, &track, &dense, (t_old, &y_old), (t_end, &y_end));
             }

@@ -474,7 +474,11 @@ fn a_trial_stage_above_the_top_is_a_rejected_step_not_an_error() {
         v["solver"] = json!({"rtol": tol, "atol": tol});
         let s = fly(&v);
         // Longer than a vacuum fall from the release height (it climbs first; drag slows it).
-        assert!(s.impact.time > (2.0 * 19_999.5 / 9.80665f64).sqrt(), "{tol}: {:?}", s.impact);
+        assert!(
+            s.impact.time > (2.0 * 19_999.5 / 9.80665f64).sqrt(),
+            "{tol}: {:?}",
+            s.impact
+        );
     }
 }
 
