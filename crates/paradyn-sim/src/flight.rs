@@ -241,7 +241,7 @@ fn normal(ex: f64, ey: f64, eh: f64) -> [f64; 3] {
 /// The right-hand side of MODEL.md's equations of motion, filling `aux`.
 #[inline]
 fn rhs<const N: usize>(cfg: &Config, env: &Env, t: f64, y: &[f64; N], dy: &mut [f64; N], aux: &mut Aux) {
-    let p = rhs_core::<N>(cfg, env, t, y, dy, aux);
+    let p = rhs_core::<N>(cfg, env, t, y, dy, aux, false);
     loads_at::<N>(cfg, &p, aux);
 }
 
@@ -255,13 +255,18 @@ fn rhs_light<const N: usize>(
     dy: &mut [f64; N],
     aux: &mut Aux,
 ) {
-    rhs_core::<N>(cfg, env, t, y, dy, aux);
+    rhs_core::<N>(cfg, env, t, y, dy, aux, false);
 }
 
 /// The integrator's stages light; at a step's new point (`Rhs::eval_step_end`) the
 /// quantities the loads need are kept, and the loads and load factor are computed from them
 /// only when the step is accepted (`Rhs::step_accepted`), not on rejected tries: after an
 /// accepted step `aux` holds the loads and load factor at the step's end.
+///
+/// A stage above the atmosphere's top has a non-finite derivative, so the attempt is rejected
+/// and retried smaller (a trial stage may probe there; an accepted state never lies there);
+/// `aux.out_of_atmosphere` records that one did, so that a step that cannot avoid it (the
+/// store climbs out) is reported as [`Error::OutOfAtmosphere`] ([`step_within_atmosphere`]).
 struct StepRhs<'a> {
     cfg: &'a Config,
     env: &'a Env<'a>,
@@ -284,11 +289,11 @@ impl<'a> StepRhs<'a> {
 impl<const N: usize> Rhs<N> for StepRhs<'_> {
     #[inline]
     fn eval(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        rhs_light(self.cfg, self.env, t, y, dy, self.aux);
+        rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
     }
     #[inline]
     fn eval_step_end(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        self.end = rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux);
+        self.end = rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
     }
     #[inline]
     fn step_accepted(&mut self) {
@@ -322,7 +327,9 @@ struct Point {
 
 /// `(ẋ, ḣ, v̇x, v̇h)` of the planar state, `(ẋ, ḣ, v̇x, v̇h, ẏ, v̇y, σ̇)` of the 3-D one. For the
 /// planar state every operation is model 1's (the crossrange terms are not formed). Sets
-/// `aux.out_of_atmosphere` above the atmosphere's top; returns what [`loads_at`] needs.
+/// `aux.out_of_atmosphere` above the atmosphere's top, where it evaluates with the density
+/// at the top, or (`nan_above_top`, an integrator's stage) a NaN density, which makes the
+/// derivative NaN and the attempt rejected. Returns what [`loads_at`] needs.
 #[inline(always)]
 fn rhs_core<const N: usize>(
     cfg: &Config,
@@ -331,15 +338,20 @@ fn rhs_core<const N: usize>(
     y: &[f64; N],
     dy: &mut [f64; N],
     aux: &mut Aux,
+    nan_above_top: bool,
 ) -> Point {
     let (h, vx, vh) = (y[1], y[2], y[3]);
     let (rho, drho) = match env.atm.density(h) {
         Some(d) => d,
         None => {
             aux.out_of_atmosphere = true;
-            env.atm
-                .density(Z_TOP - env.atm.ground_elevation())
-                .unwrap_or((1e-3, 0.0))
+            if nan_above_top {
+                (f64::NAN, f64::NAN)
+            } else {
+                env.atm
+                    .density(Z_TOP - env.atm.ground_elevation())
+                    .unwrap_or((1e-3, 0.0))
+            }
         }
     };
     let (w, dwdh) = wind_at::<N>(env, h);
@@ -468,7 +480,7 @@ fn quantity_at<const N: usize>(
     aux: &mut Aux,
 ) -> f64 {
     let mut dy = [0.0; N];
-    let p = rhs_core::<N>(cfg, env, t, y, &mut dy, aux);
+    let p = rhs_core::<N>(cfg, env, t, y, &mut dy, aux, false);
     if q == 0 {
         return load_factor::<N>(&p);
     }
@@ -601,6 +613,8 @@ struct Sim<'a, const N: usize> {
     samples: Vec<Sample>,
     /// Intervals in which the store moved with the air (a backward thrust held Va = 0).
     hovers: Vec<(f64, f64)>,
+    /// The last piece's next step-size proposal, the next piece's first step.
+    carried_step: Option<f64>,
 }
 
 /// Tolerance for "due at this instant" comparisons of breakpoint times.
@@ -675,6 +689,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             sampling: 0,
             samples: Vec::new(),
             hovers: Vec::new(),
+            carried_step: None,
         }
     }
 
@@ -1169,6 +1184,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             self.segments += 1;
             let hover = is_retro(cfg) && self.air_speed(&self.y) <= stall_speed(m.solver.atol);
             let (t_stop, y_stop, why) = if hover {
+                self.carried_step = None;
                 self.hover(cfg, &env, t_next, &aux)
             } else {
                 match m.solver.method {
@@ -1357,15 +1373,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 });
             }
             let (t_old, y_old, f_old) = ode.point();
-            let mut dense = ode.step(t_next, &mut StepRhs::new(cfg, env, aux))?;
-            if aux.out_of_atmosphere {
-                self.stats = add(self.stats, ode.work());
-                let (t_fail, y_fail, _) = ode.point();
-                return Err(Error::OutOfAtmosphere {
-                    time: t_fail,
-                    altitude: y_fail[1] + m.atmosphere.ground_elevation(),
-                });
-            }
+            let mut dense = step_within_atmosphere(&mut ode, t_next, cfg, env, aux)?;
             // aux is filled below at the point where this step ends (step end or root).
             let (t_new, y_new, _) = ode.point();
             let root = self.earliest_root(
@@ -1398,7 +1406,15 @@ impl<'a, const N: usize> Sim<'a, N> {
             };
             let last = stop.is_some();
             self.step_peaks(cfg, env, &mut b, &mut track, dense, (t_old, t_end), last, aux);
-            self.step_jerk(cfg, env, &mut track, (t_old, t_end), &y_end, last, &mut b.scratch);
+            self.step_jerk(
+                cfg,
+                env,
+                &mut track,
+                (t_old, t_end),
+                (&y_end, aux),
+                last,
+                &mut b.scratch,
+            );
             if self.sampling > 0 {
                 self.sample_step(cfg, env, &b, &track, &dense, (t_old, &y_old), (t_end, &y_end));
             }
@@ -1407,6 +1423,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
             if let Some(why) = stop {
                 self.stats = add(self.stats, ode.work());
+                self.carried_step = ode.proposal();
                 self.buf = b;
                 return Ok((t_end, y_end, why));
             }
@@ -1422,20 +1439,19 @@ impl<'a, const N: usize> Sim<'a, N> {
         settings: Settings,
         aux: &mut Aux,
     ) -> Result<S> {
-        let mut f0 = [0.0; N];
-        f0[..4].copy_from_slice(&[self.y[2], self.y[3], aux.ax, aux.ah]);
-        if N != PLANAR {
-            f0[IY] = self.y[IVY];
-            f0[IVY] = aux.ay;
-            f0[IS] = aux.air_speed;
-        }
-        Ok(S::start(
-            settings,
-            self.t,
-            self.y,
-            f0,
-            &mut |t, y: &[f64; N], dy: &mut [f64; N]| rhs_light(cfg, env, t, y, dy, aux),
-        )?)
+        let f0 = derivative(&self.y, aux);
+        let mut probe = |t, y: &[f64; N], dy: &mut [f64; N]| rhs_light(cfg, env, t, y, dy, aux);
+        // A stage filling from this instant changes the loads faster than the last piece's
+        // steps saw: its piece estimates its first step afresh.
+        let filling = cfg.terms.iter().any(|term| term.filling.is_some());
+        let ode = match self.carried_step.filter(|_| !filling) {
+            Some(h) => S::resume(settings, self.t, self.y, f0, h, &mut probe)?,
+            None => S::start(settings, self.t, self.y, f0, &mut probe)?,
+        };
+        // A starting-step probe above the top only sizes the first step (with the density
+        // at the top); the steps themselves reject such stages ([`StepRhs`]).
+        aux.out_of_atmosphere = false;
+        Ok(ode)
     }
 
     /// Fill the piece's buffers: the armed height triggers, the tracked quantities with
@@ -1479,7 +1495,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         scratch: &mut Aux,
     ) -> PieceTrack<D, N> {
         let t_piece = self.t;
-        let j0 = jerk_at(cfg, env, t_piece, &self.y, t_piece, t_next, scratch);
+        let f0 = derivative(&self.y, aux);
+        let j0 = jerk_with(cfg, env, t_piece, &self.y, &f0, t_piece, t_next, scratch);
         if j0 > self.peak_jerk.value {
             self.peak_jerk = Peak {
                 value: j0,
@@ -1500,7 +1517,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 )
             }),
             stall: stall_speed(self.m.solver.atol),
-            steps: [None, None, None],
+            steps: Ring::default(),
             prev_acc: [aux.ax, aux.ah, aux.ay],
             jhist: [f64::NEG_INFINITY, j0],
             chord: 0.0,
@@ -1620,7 +1637,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         track.chord = da2.sqrt() / (t_end - t_old).max(1e-300);
         track.prev_acc = [aux.ax, aux.ah, aux.ay];
         let steps = &mut track.steps;
-        *steps = [steps[1], steps[2], Some(dense)];
+        steps.push(dense);
         const NONE: f64 = f64::NEG_INFINITY;
         for q in 0..b.tracked.len() {
             if !b.tracked[q] {
@@ -1630,7 +1647,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             let c = b.end_samples[q];
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
-                let lo = steps[1].map_or(t_old, |d| d.span().0);
+                let lo = steps.get(1).map_or(t_old, |d| d.span().0);
                 self.refine_sample(cfg, env, steps, q, lo, t_end, &mut b.scratch, mass);
             }
             // `c`, the left limit at the piece's end, rising into it.
@@ -1652,20 +1669,21 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         track: &mut PieceTrack<D, N>,
         (t_old, t_end): (f64, f64),
-        y_end: &[f64; N],
+        (y_end, aux): (&[f64; N], &Aux),
         last: bool,
         scratch: &mut Aux,
     ) {
         const NONE: f64 = f64::NEG_INFINITY;
         let (steps, t_piece, chord) = (&track.steps, track.t_piece, track.chord);
         let [ja, jb] = track.jhist;
-        let piece_lo = |d: Option<D>| d.map_or(t_old, |d| d.span().0);
+        let piece_lo = |d: Option<&D>| d.map_or(t_old, |d| d.span().0);
         if is_local_max(ja, jb, chord) && jb + 2.0 * spread(ja, jb, chord) >= self.peak_jerk.value {
-            let lo = piece_lo(steps[0].or(steps[1]));
+            let lo = piece_lo(steps.get(0).or(steps.get(1)));
             self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
         }
         if last {
-            let je = jerk_at(cfg, env, t_end, y_end, t_piece, t_end, scratch);
+            let f_end = derivative(y_end, aux);
+            let je = jerk_with(cfg, env, t_end, y_end, &f_end, t_piece, t_end, scratch);
             if je > self.peak_jerk.value {
                 self.peak_jerk = Peak {
                     value: je,
@@ -1673,7 +1691,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 };
             }
             if is_local_max(jb, chord, je) && chord + 2.0 * spread(jb, chord, je) >= self.peak_jerk.value {
-                let lo = piece_lo(steps[1]);
+                let lo = piece_lo(steps.get(1));
                 self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
             }
             if is_local_max(chord, je, NONE) && je + 2.0 * spread(chord, je, NONE) >= self.peak_jerk.value {
@@ -1779,7 +1797,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        steps: &[Option<D>; 3],
+        steps: &Ring<D>,
         q: usize,
         lo: f64,
         hi: f64,
@@ -1789,8 +1807,9 @@ impl<'a, const N: usize> Sim<'a, N> {
         if hi <= lo {
             return;
         }
+        let steps = steps.newest_first();
         let (tq, vq) = ode::maximize(
-            |t| quantity_at(cfg, env, t, &state_at(steps, t), q, scratch),
+            |t| quantity_at(cfg, env, t, &state_at(&steps, t), q, scratch),
             lo,
             hi,
             // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-4
@@ -1814,7 +1833,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        steps: &[Option<D>; 3],
+        steps: &Ring<D>,
         lo: f64,
         hi: f64,
         t_piece: f64,
@@ -1825,7 +1844,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
         // The piece's own ends are evaluated by the caller, from the exact states there (the
         // interpolant's state at a root may sit on the other side of a wind-table knot).
-        let j = |t: f64| jerk_at(cfg, env, t, &state_at(steps, t), t_piece, hi, scratch);
+        let steps = steps.newest_first();
+        let j = |t: f64| jerk_at(cfg, env, t, &state_at(&steps, t), t_piece, hi, scratch);
         // 1e-3 of the window: the value is off by ~1e-6 relative (quadratic near a maximum).
         let best = ode::maximize(j, lo, hi, 1e-3 * (hi - lo), 60);
         if best.1 > self.peak_jerk.value {
@@ -2022,8 +2042,8 @@ struct PieceTrack<D, const N: usize> {
     awaiting_air: bool,
     /// [`stall_speed`] of the solver's `atol`.
     stall: f64,
-    /// The dense outputs of the last three steps, newest last.
-    steps: [Option<D>; 3],
+    /// The dense outputs of the last three steps.
+    steps: Ring<D>,
     /// `(ax, ah, ay)` at the last step end.
     prev_acc: [f64; 3],
     /// The jerk's last two samples (the piece's start value, then step chords).
@@ -2057,6 +2077,31 @@ fn knot_side<const N: usize>(y_start: &[f64; N], k: f64) -> f64 {
     }
 }
 
+/// One accepted step of `ode` to at most `t_end` with [`StepRhs`]. A step that fails after
+/// its attempts probed above the atmosphere's top (shrinking did not keep them below it: the
+/// store climbs out) is [`Error::OutOfAtmosphere`] at the last accepted point.
+fn step_within_atmosphere<S: Stepper<N>, const N: usize>(
+    ode: &mut S,
+    t_end: f64,
+    cfg: &Config,
+    env: &Env,
+    aux: &mut Aux,
+) -> Result<S::Dense> {
+    let step = ode.step(t_end, &mut StepRhs::new(cfg, env, aux));
+    let outside = std::mem::take(&mut aux.out_of_atmosphere);
+    match step {
+        Ok(d) => Ok(d),
+        Err(_) if outside => {
+            let (time, y, _) = ode.point();
+            Err(Error::OutOfAtmosphere {
+                time,
+                altitude: y[1] + env.atm.ground_elevation(),
+            })
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
 /// Land on a root found in the step from `start = (t_old, y_old, f_old)`: redo the step from
 /// its start to the root with the error-controlled 5th-order formula (the interpolant, 4th
 /// order, locates the root; the step gives the state there — restarting from the interpolant
@@ -2075,7 +2120,7 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
     (tr0, why, level): (f64, Stop, f64),
     (t_old, y_old, f_old): (f64, [f64; N], [f64; N]),
     t_next: f64,
-    steps: &mut [Option<S::Dense>; 3],
+    steps: &mut Ring<S::Dense>,
     dense: &mut S::Dense,
 ) -> Result<(f64, [f64; N])> {
     let mut tr = tr0;
@@ -2086,11 +2131,11 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
         if ode.point().0 >= tr {
             break;
         }
-        let d = ode.step(tr, &mut StepRhs::new(cfg, env, aux))?;
+        let d = step_within_atmosphere(ode, tr, cfg, env, aux)?;
         if stage_full {
             // The redo may take several steps: the earlier ones join the ring.
             if d.span().0 > t_old {
-                *steps = [steps[1], steps[2], Some(*dense)];
+                steps.push(*dense);
             }
             *dense = d;
         }
@@ -2167,10 +2212,54 @@ fn spread(a: f64, b: f64, c: f64) -> f64 {
     d(a) + d(c)
 }
 
+/// The dense outputs of the last three steps of a piece, kept in place (a push overwrites
+/// the oldest; nothing is shifted).
+#[derive(Debug, Clone, Copy)]
+struct Ring<D> {
+    slots: [Option<D>; 3],
+    /// The slot of the oldest entry, where the next push goes.
+    head: usize,
+}
+
+impl<D> Default for Ring<D> {
+    fn default() -> Self {
+        Self {
+            slots: [None, None, None],
+            head: 0,
+        }
+    }
+}
+
+impl<D> Ring<D> {
+    /// Add the newest step, dropping the oldest.
+    fn push(&mut self, d: D) {
+        self.slots[self.head] = Some(d);
+        self.head = (self.head + 1) % 3;
+    }
+
+    /// Entry `i`: 0 the oldest, 2 the newest.
+    fn get(&self, i: usize) -> Option<&D> {
+        self.slots[(self.head + i) % 3].as_ref()
+    }
+
+    /// The entries newest first (the empty slots last).
+    fn newest_first(&self) -> [Option<&D>; 3] {
+        let mut out = [None; 3];
+        let mut n = 0;
+        for i in (0..3).rev() {
+            if let Some(d) = self.get(i) {
+                out[n] = Some(d);
+                n += 1;
+            }
+        }
+        out
+    }
+}
+
 /// The state at `t` from whichever of the steps' dense outputs covers it (newest first).
-fn state_at<const N: usize, D: Interpolant<N>>(steps: &[Option<D>; 3], t: f64) -> [f64; N] {
+fn state_at<const N: usize, D: Interpolant<N>>(steps: &[Option<&D>; 3], t: f64) -> [f64; N] {
     let mut last = None;
-    for d in steps.iter().rev().flatten() {
+    for d in steps.iter().flatten() {
         if t >= d.span().0 {
             return d.at(t);
         }
@@ -2194,6 +2283,21 @@ fn jerk_at<const N: usize>(
 ) -> f64 {
     let mut f = [0.0; N];
     rhs_light(cfg, env, t, y, &mut f, aux);
+    jerk_with(cfg, env, t, y, &f, lo, hi, aux)
+}
+
+/// [`jerk_at`] with `f = f(t, y)` known (at a piece's ends, from its full evaluation).
+#[allow(clippy::too_many_arguments)]
+fn jerk_with<const N: usize>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; N],
+    f: &[f64; N],
+    lo: f64,
+    hi: f64,
+    aux: &mut Aux,
+) -> f64 {
     let d = (1e-6 * t.abs().max(1.0)).min((hi - lo) / 8.0);
     if d <= 0.0 {
         return 0.0;
@@ -2223,6 +2327,18 @@ fn jerk_at<const N: usize>(
     } else {
         (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt()
     }
+}
+
+/// `f(t, y)` from the evaluation `aux` at `(t, y)` (it holds the accelerations and `Va`).
+fn derivative<const N: usize>(y: &[f64; N], aux: &Aux) -> [f64; N] {
+    let mut f = [0.0; N];
+    f[..4].copy_from_slice(&[y[2], y[3], aux.ax, aux.ah]);
+    if N != PLANAR {
+        f[IY] = y[IVY];
+        f[IVY] = aux.ay;
+        f[IS] = aux.air_speed;
+    }
+    f
 }
 
 /// A second-order Taylor step of the state over `dt` with derivative `f`: positions by

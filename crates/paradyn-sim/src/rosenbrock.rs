@@ -621,6 +621,22 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
             test_evals: 0,
         })
     }
+    /// Resumes Dormand–Prince 5(4) with the carried step, as [`Dopri5`]'s [`Stepper::resume`].
+    fn resume<R: Rhs<N>>(
+        settings: Settings,
+        t: f64,
+        y: [f64; N],
+        f0: [f64; N],
+        h: f64,
+        rhs: &mut R,
+    ) -> Result<Self, OdeError> {
+        Ok(Self {
+            phase: Phase::Explicit(<Dopri5<N> as Stepper<N>>::resume(settings, t, y, f0, h, rhs)?),
+            recent: [0.0; 8],
+            next_test: 0,
+            test_evals: 0,
+        })
+    }
     fn step<R: Rhs<N>>(&mut self, t_end: f64, rhs: &mut R) -> Result<Self::Dense, OdeError> {
         self.maybe_switch(rhs)?;
         match &mut self.phase {
