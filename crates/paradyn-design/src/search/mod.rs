@@ -40,11 +40,9 @@ use crate::error::{DesignError, DesignOption, Result};
 use crate::variant::{Evaluator, Setting};
 
 mod bisect;
-pub mod bracket;
 mod scan;
 
 pub use bisect::{bisect_min_altitude, BisectOptions, MAX_BISECTIONS};
-pub use bracket::{close_bracket, Closed, Probe};
 use scan::{search, Line};
 
 /// Settings of the adaptive scan.

@@ -5,7 +5,6 @@ use paradyn_sim::model::Param;
 use paradyn_sim::Summary;
 use rayon::prelude::*;
 
-use super::bracket::{close_bracket, Probe};
 use super::{BestInfeasible, Crossing, Direction, Extreme, ScanOptions, ScanRow, SearchReport};
 use crate::constraints::Evaluation;
 use crate::error::{DesignError, DesignOption, Result};
@@ -21,12 +20,7 @@ struct Sample {
     state: Vec<bool>,
     /// Position on the evenly spaced grid of the scan, if it is one of its values.
     grid: Option<usize>,
-    /// Predicted probes in a row that led here (0: a grid value or a midpoint).
-    tries: u8,
 }
-
-/// A value to fly: the value, its grid position, its predicted probes in a row.
-type Pending = (f64, Option<usize>, u8);
 
 /// Flies one parameter of a fixed model.
 pub(crate) struct Line<'a> {
@@ -38,10 +32,10 @@ pub(crate) struct Line<'a> {
 
 impl Line<'_> {
     fn at(&self, x: f64) -> Result<Sample> {
-        self.at_grid((x, None, 0))
+        self.at_grid(x, None)
     }
 
-    fn at_grid(&self, (x, grid, tries): Pending) -> Result<Sample> {
+    fn at_grid(&self, x: f64, grid: Option<usize>) -> Result<Sample> {
         let a = self.ev.fly(&[Setting::new(self.label, self.param, x)])?;
         let mut state: Vec<bool> = a.summary.events.iter().map(|e| e.fired).collect();
         state.extend(a.summary.parachutes.iter().map(|p| p.full_open_time.is_some()));
@@ -51,12 +45,11 @@ impl Line<'_> {
             summary: a.summary,
             state,
             grid,
-            tries,
         })
     }
 
-    fn many(&self, xs: &[Pending]) -> Result<Vec<Sample>> {
-        xs.par_iter().map(|&p| self.at_grid(p)).collect()
+    fn many(&self, xs: &[(f64, Option<usize>)]) -> Result<Vec<Sample>> {
+        xs.par_iter().map(|&(x, k)| self.at_grid(x, k)).collect()
     }
 }
 
@@ -64,13 +57,8 @@ impl Line<'_> {
 const EARLY_BATCH: usize = 2;
 /// Fewest intervals between the grid values a full scan flies first.
 const MIN_COARSE_INTERVALS: usize = 4;
-/// Refinement rounds: every third at least halves the widest refined interval (a predicted
-/// pair is tried at most twice in a row, then the midpoint), so 192 exceed any range.
-const MAX_ROUNDS: usize = 192;
-/// Predicted pairs in a row before an interval is halved at its midpoint instead.
-const MAX_TRIES: u8 = 2;
-/// Half the distance between the two values of a predicted pair, in resolutions.
-const PAIR_HALF_WIDTH: f64 = 0.45;
+/// Refinement rounds: each at least halves the widest refined interval, so 64 exceed any range.
+const MAX_ROUNDS: usize = 64;
 /// Bisection steps per feasibility change.
 const MAX_BISECTIONS: usize = 200;
 
@@ -184,16 +172,11 @@ fn steepest(s: &[Sample], i: usize, r: usize) -> f64 {
     slope
 }
 
-/// The points that refine the intervals of the sorted samples that need it: an interval
+/// The points that halve the intervals of the sorted samples that need it: an interval
 /// between two grid values more than one grid step apart is halved at the grid value in its
 /// middle (whatever its width: the grid is what a full scan promises to fly where anything
-/// could happen); any other interval wider than `resolution` at its midpoint, or — when its
-/// ends differ in feasibility or discrete state, it is wider than twice the resolution and the
-/// change can be predicted ([`predicted`]) — by a pair of values `0.9·resolution` apart
-/// around the predicted change, which closes it to the resolution in one round when the
-/// prediction is that good. A pair is tried at most [`MAX_TRIES`] times in a row, then the
-/// midpoint (so every third round at least halves an interval).
-fn to_refine(s: &[Sample], grid: &[f64], resolution: f64) -> Vec<Pending> {
+/// could happen); any other interval at its midpoint while it is wider than `resolution`.
+fn to_refine(s: &[Sample], grid: &[f64], resolution: f64) -> Vec<(f64, Option<usize>)> {
     let mut out = Vec::new();
     for i in 0..s.len().saturating_sub(1) {
         let (a, b) = (&s[i], &s[i + 1]);
@@ -201,71 +184,17 @@ fn to_refine(s: &[Sample], grid: &[f64], resolution: f64) -> Vec<Pending> {
             (Some(j), Some(k)) if k > j + 1 => Some((j + k) / 2),
             _ => None,
         };
-        if coarse.is_none() && b.x - a.x <= resolution || !needs_refining(s, i) {
+        if coarse.is_none() && b.x - a.x <= resolution {
             continue;
         }
-        if let Some(k) = coarse {
-            out.push((grid[k], Some(k), 0));
-            continue;
-        }
-        let tries = a.tries.max(b.tries);
-        let wide = b.x - a.x > 2.0 * resolution;
-        match predicted(a, b).filter(|_| wide && tries < MAX_TRIES) {
-            Some(x) => {
-                let d = PAIR_HALF_WIDTH * resolution;
-                let x = x.clamp(a.x + d + 0.02 * resolution, b.x - d - 0.02 * resolution);
-                out.push((x - d, None, tries + 1));
-                out.push((x + d, None, tries + 1));
-            }
-            None => out.push((0.5 * (a.x + b.x), None, 0)),
+        if needs_refining(s, i) {
+            out.push(match coarse {
+                Some(k) => (grid[k], Some(k)),
+                None => (0.5 * (a.x + b.x), None),
+            });
         }
     }
     out
-}
-
-/// Where the change between `a` and `b` is predicted to lie, linear in the parameter: for a
-/// feasibility change, the zero of the worst relative slack (when both slacks agree in sign
-/// with their feasibility); else, for the first discrete state that differs, where the impact
-/// time meets the time of that state (the event's firing time, the end of the canopy's
-/// filling: start + filling time), that time taken from the end that has it when only one
-/// does. `None` when neither applies or the prediction falls outside the interval. Only a
-/// probe position: what the scan guarantees does not depend on it.
-fn predicted(a: &Sample, b: &Sample) -> Option<f64> {
-    let u = if a.eval.feasible != b.eval.feasible {
-        let agrees = |p: &Sample| {
-            let f = p.eval.worst_slack;
-            f.is_finite() && (f >= 0.0) == p.eval.feasible
-        };
-        if !(agrees(a) && agrees(b)) {
-            return None;
-        }
-        a.eval.worst_slack / (a.eval.worst_slack - b.eval.worst_slack)
-    } else {
-        let k = (0..a.state.len().min(b.state.len())).find(|&k| a.state[k] != b.state[k])?;
-        let (ta, tb) = match (state_time(a, k), state_time(b, k)) {
-            (Some(x), Some(y)) => (x, y),
-            (Some(x), None) => (x, x),
-            (None, Some(y)) => (y, y),
-            (None, None) => return None,
-        };
-        let (ma, mb) = (a.summary.impact.time - ta, b.summary.impact.time - tb);
-        ma / (ma - mb)
-    };
-    (u > 0.0 && u < 1.0).then(|| a.x + u * (b.x - a.x))
-}
-
-/// The time of discrete state `k` of `p` (the order of [`Line::at_grid`]'s states: events,
-/// then canopies), when the flight has one.
-fn state_time(p: &Sample, k: usize) -> Option<f64> {
-    let events = &p.summary.events;
-    if k < events.len() {
-        return events[k].time;
-    }
-    let c = p.summary.parachutes.get(k - events.len())?;
-    match (c.fill_start_time, c.fill_time) {
-        (Some(t), Some(f)) => Some(t + f),
-        _ => c.full_open_time,
-    }
 }
 
 /// The coarse scan, then the refinement rounds: the sorted samples.
@@ -281,7 +210,7 @@ fn scan_and_refine(
     if early_stop {
         // Without the full report a lowest-value search only needs the coarse points up to
         // the first feasible one: evaluate them bottom-up in small batches and stop there.
-        let all: Vec<Pending> = grid.iter().enumerate().map(|(k, &x)| (x, Some(k), 0)).collect();
+        let all: Vec<(f64, Option<usize>)> = grid.iter().enumerate().map(|(k, &x)| (x, Some(k))).collect();
         for chunk in all.chunks(EARLY_BATCH) {
             budget.take(chunk.len())?;
             samples.extend(line.many(chunk)?);
@@ -291,9 +220,9 @@ fn scan_and_refine(
         }
         // Every grid value below the last flown one is flown: no coarse interval is left.
     } else {
-        let first: Vec<Pending> = coarse_indices(grid.len())
+        let first: Vec<(f64, Option<usize>)> = coarse_indices(grid.len())
             .into_iter()
-            .map(|k| (grid[k], Some(k), 0))
+            .map(|k| (grid[k], Some(k)))
             .collect();
         budget.take(first.len())?;
         samples.extend(line.many(&first)?);
@@ -317,8 +246,7 @@ fn scan_and_refine(
     Ok(samples)
 }
 
-/// Close the change between `a` and `b` to `tolerance` ([`close_bracket`]: regula falsi on
-/// the worst slack, safeguarded by bisection; the same guarantee as bisection).
+/// Bisect the change between `a` and `b` to `tolerance`.
 fn bisect_change(
     line: &Line<'_>,
     a: &Sample,
@@ -326,25 +254,23 @@ fn bisect_change(
     tolerance: f64,
     budget: &mut Budget<'_>,
 ) -> Result<(Crossing, Sample)> {
-    let probe = |p: &Sample| Probe {
-        x: p.x,
-        feasible: p.eval.feasible,
-        slack: p.eval.worst_slack,
-    };
-    let mut flown = vec![a.clone(), b.clone()];
-    let c = close_bracket(probe(a), probe(b), tolerance, MAX_BISECTIONS, |x| {
+    let (mut l, mut u) = (a.clone(), b.clone());
+    let mut bisected = true;
+    let mut iters = 0;
+    while u.x - l.x > tolerance {
+        if iters >= MAX_BISECTIONS {
+            bisected = false;
+            break;
+        }
         budget.take(1)?;
-        let m = line.at(x)?;
-        let p = probe(&m);
-        flown.push(m);
-        Ok::<_, DesignError>(p)
-    })?;
-    let sample = |x: f64| flown.iter().rev().find(|s| s.x == x).cloned();
-    let (Some(l), Some(u)) = (sample(c.lo.x), sample(c.hi.x)) else {
-        return Err(DesignError::Invariant {
-            what: "the closed bracket's ends are flown values",
-        });
-    };
+        let m = line.at(0.5 * (l.x + u.x))?;
+        iters += 1;
+        if m.eval.feasible == l.eval.feasible {
+            l = m;
+        } else {
+            u = m;
+        }
+    }
     let (feas, infeas) = if l.eval.feasible { (&l, &u) } else { (&u, &l) };
     let crossing = Crossing {
         direction: if u.eval.feasible {
@@ -355,7 +281,7 @@ fn bisect_change(
         lower: l.x,
         upper: u.x,
         feasible_value: feas.x,
-        bisected: c.closed,
+        bisected,
         violated: infeas.eval.violated(),
     };
     Ok((crossing, feas.clone()))
@@ -533,8 +459,14 @@ mod tests {
     fn between_feasible_ends_one_row_that_can_reach_zero_is_a_change() {
         // Row 2 goes from 0.3 to 0.2 over an interval where it may change by 0.6 and back:
         // it can touch zero inside (0.3 + 0.2 < 0.6); row 1 is far from its limit.
-        assert!(slack_allows_change(true, [(2.0, 2.0, 0.1), (0.3, 0.2, 0.6)].into_iter()));
-        assert!(!slack_allows_change(true, [(2.0, 2.0, 0.1), (0.3, 0.2, 0.4)].into_iter()));
+        assert!(slack_allows_change(
+            true,
+            [(2.0, 2.0, 0.1), (0.3, 0.2, 0.6)].into_iter()
+        ));
+        assert!(!slack_allows_change(
+            true,
+            [(2.0, 2.0, 0.1), (0.3, 0.2, 0.4)].into_iter()
+        ));
     }
 
     #[test]
@@ -542,11 +474,20 @@ mod tests {
         // Row 1 is violated at both ends by 1 and can change by at most 1.5 across and back:
         // its largest value inside is (−1 − 1 + 1.5)/2 < 0, so no value inside is feasible,
         // whatever row 2 does (it crosses zero here).
-        assert!(!slack_allows_change(false, [(-1.0, -1.0, 1.5), (-0.1, 0.1, 5.0)].into_iter()));
+        assert!(!slack_allows_change(
+            false,
+            [(-1.0, -1.0, 1.5), (-0.1, 0.1, 5.0)].into_iter()
+        ));
         // Row 1 could reach zero (reach 2.5 > 2): a window is possible.
-        assert!(slack_allows_change(false, [(-1.0, -1.0, 2.5), (-0.1, 0.1, 5.0)].into_iter()));
+        assert!(slack_allows_change(
+            false,
+            [(-1.0, -1.0, 2.5), (-0.1, 0.1, 5.0)].into_iter()
+        ));
         // Violated at one end only (the rows change places): possible.
-        assert!(slack_allows_change(false, [(-1.0, 0.5, 0.0), (0.4, -0.2, 0.0)].into_iter()));
+        assert!(slack_allows_change(
+            false,
+            [(-1.0, 0.5, 0.0), (0.4, -0.2, 0.0)].into_iter()
+        ));
         // A slack that is not a number rules nothing out.
         assert!(slack_allows_change(false, [(f64::NAN, -1.0, 0.0)].into_iter()));
     }
