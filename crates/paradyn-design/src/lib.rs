@@ -41,9 +41,9 @@ pub use optimize::{
     TraceRow, Variable, VariableResult,
 };
 pub use search::{
-    bisect_min_altitude, latest_opening, min_altitude, BestInfeasible, BisectOptions, Crossing, Direction,
-    Extreme, LatestOpeningOptions, LatestOpeningResult, MinAltitudeOptions, MinAltitudeResult, ScanOptions,
-    ScanRow, SearchReport,
+    bisect_min_altitude, latest_opening, min_altitude, min_altitude_warm, BestInfeasible, BisectOptions,
+    Crossing, Direction, Extreme, LatestOpeningOptions, LatestOpeningResult, MinAltitudeOptions,
+    MinAltitudeResult, ScanOptions, ScanRow, SearchReport, WarmStart,
 };
 pub use sensitivity::{sensitivity, SensitivityOptions, SensitivityResult, SensitivityRow};
 pub use variant::{Assessment, Evaluator, Setting};

@@ -7,7 +7,7 @@ use paradyn_sim::Summary;
 use super::{Objective, Variable};
 use crate::constraints::Evaluation;
 use crate::error::{DesignError, Result};
-use crate::search::{min_altitude, MinAltitudeOptions};
+use crate::search::{min_altitude, min_altitude_warm, MinAltitudeOptions, WarmStart};
 use crate::variant::{describe, Evaluator, Setting};
 
 /// A fully evaluated design.
@@ -99,12 +99,22 @@ impl<'a> Designer<'a> {
         s
     }
 
-    /// Fly design `x` (with the inner search `inner` for [`Objective::MinAltitude`]).
-    pub fn point(&self, x: &[f64], inner: &MinAltitudeOptions) -> Result<Point> {
+    /// Fly design `x` (with the inner search `inner` for [`Objective::MinAltitude`],
+    /// warm-started from `warm` when given: the previous candidate of the same start).
+    pub fn point(
+        &self,
+        x: &[f64],
+        inner: &MinAltitudeOptions,
+        warm: Option<&mut WarmStart>,
+    ) -> Result<Point> {
         let settings = self.settings(x);
         let m = self.ev.variant(&settings)?;
         if self.objective == Objective::MinAltitude {
-            let r = min_altitude(&m, self.ev.constraints(), inner)?;
+            let cons = self.ev.constraints();
+            let r = match warm {
+                Some(w) => min_altitude_warm(&m, cons, inner, w)?,
+                None => min_altitude(&m, cons, inner)?,
+            };
             let flights = r.search.flights;
             return match (r.min_altitude, r.search.evaluation, r.search.best_infeasible) {
                 (Some(h), Some(eval), _) => Ok(Point {

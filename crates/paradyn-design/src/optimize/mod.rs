@@ -383,7 +383,7 @@ fn polish(
         if a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9) {
             break;
         }
-        let pt = d.point(&d.x_of(&mid), inner);
+        let pt = d.point(&d.x_of(&mid), inner, None);
         g.evaluations += 1;
         match pt {
             Ok(pt) => {
@@ -466,7 +466,7 @@ pub fn optimize(
         .zip(&x_start)
         .map(|(v, &x)| ((x - v.lo) / (v.hi - v.lo)).clamp(0.0, 1.0))
         .collect();
-    let start_point = d.point(&d.x_of(&u_start), &options.inner)?;
+    let start_point = d.point(&d.x_of(&u_start), &options.inner, None)?;
     let scale = if start_point.objective.is_finite() && start_point.objective > 0.0 {
         start_point.objective
     } else {
@@ -485,7 +485,7 @@ pub fn optimize(
     } else {
         &options.inner
     };
-    let opt = d.point(&x_opt, report)?;
+    let opt = d.point(&x_opt, report, None)?;
     g.flights += opt.flights;
     let mut opt_eval = opt.eval.clone();
     for v in opt_eval.values.iter_mut() {

@@ -12,7 +12,7 @@ use argmin::solver::neldermead::NelderMead;
 use super::designer::Designer;
 use super::{OptimizeOptions, StartReport, TraceRow};
 use crate::error::{DesignError, Result};
-use crate::search::MinAltitudeOptions;
+use crate::search::{MinAltitudeOptions, WarmStart};
 
 /// Penalty weight on the relative constraint violation.
 const MU: f64 = 100.0;
@@ -44,6 +44,8 @@ struct StartProblem<'a> {
     inner: &'a MinAltitudeOptions,
     scale: f64,
     log: Mutex<Log>,
+    /// The inner search of the previous candidate (argmin calls `cost` in sequence).
+    warm: Mutex<WarmStart>,
 }
 
 impl CostFunction for StartProblem<'_> {
@@ -55,7 +57,10 @@ impl CostFunction for StartProblem<'_> {
     fn cost(&self, u: &Self::Param) -> std::result::Result<f64, ArgminError> {
         let outside: f64 = u.iter().map(|&ui| (ui - ui.clamp(0.0, 1.0)).abs()).sum();
         let x = self.d.x_of(u);
-        let res = self.d.point(&x, self.inner);
+        let res = {
+            let mut warm = self.warm.lock().unwrap_or_else(|p| p.into_inner());
+            self.d.point(&x, self.inner, Some(&mut warm))
+        };
         let mut log = self.log.lock().unwrap_or_else(|p| p.into_inner());
         let (cost, objective, feasible) = match res {
             Ok(p) => {
@@ -166,6 +171,7 @@ pub(super) fn run_start(
         inner: &options.inner,
         scale,
         log: Mutex::new(Log::default()),
+        warm: Mutex::new(WarmStart::new()),
     };
     let rows = Arc::new(Mutex::new(Vec::new()));
     let tracer = Tracer {

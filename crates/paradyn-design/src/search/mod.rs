@@ -286,6 +286,29 @@ pub struct LatestOpeningResult {
     pub search: SearchReport,
 }
 
+/// What a lowest-height search without the full report leaves for the next one on a nearby
+/// model (the optimiser's next candidate of the same start): see [`min_altitude_warm`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WarmStart {
+    /// Both ends of each interval below the answer that the scan closed to its resolution at a
+    /// change of feasibility or discrete state, in increasing order.
+    pub(crate) seeds: Vec<f64>,
+    /// The previous answer.
+    pub(crate) answer: Option<f64>,
+}
+
+impl WarmStart {
+    /// Nothing known yet: the first search runs cold.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The last search's answer.
+    pub fn answer(&self) -> Option<f64> {
+        self.answer
+    }
+}
+
 /// Largest flight budget a search accepts (about a day of flights at the slowest rates).
 pub const MAX_FLIGHTS: usize = 100_000_000;
 
@@ -296,6 +319,41 @@ pub fn min_altitude(
     model: &Model,
     constraints: &Constraints,
     options: &MinAltitudeOptions,
+) -> Result<MinAltitudeResult> {
+    min_altitude_with(model, constraints, options, None)
+}
+
+/// [`min_altitude`] warm-started from the previous search on a nearby model, and leaving
+/// `warm` for the next one. Without the full report (`options.full_report` false) the search
+/// flies the previous search's seeds (the two ends of each interval it closed at a change of
+/// feasibility or discrete state below its answer) together with every grid value below
+/// them, continues bottom-up on the grid only when none is feasible, refines with the same
+/// test as the cold scan, and bisects the change from the previous answer: the two values of
+/// the bisection's final spacing at and just below it first ([`SearchReport::flights`] counts
+/// them all).
+///
+/// **Guarantee: the same as the cold search.** The samples it ends with satisfy the scan's
+/// stopping rule below the answer (every grid value below the lowest feasible sample flown,
+/// every interval there refined until it is within the resolution or the refinement test
+/// finds nothing that could change in it, see the module doc), and the bisection ends on two
+/// neighbouring values of the cold bisection's final spacing. So the answer is the cold
+/// search's wherever the scans find the same lowest change (a window that one scan's samples
+/// show and the other's do not is the only way they differ), bit for bit. With the full
+/// report the cold full scan runs; `warm` is only updated.
+pub fn min_altitude_warm(
+    model: &Model,
+    constraints: &Constraints,
+    options: &MinAltitudeOptions,
+    warm: &mut WarmStart,
+) -> Result<MinAltitudeResult> {
+    min_altitude_with(model, constraints, options, Some(warm))
+}
+
+fn min_altitude_with(
+    model: &Model,
+    constraints: &Constraints,
+    options: &MinAltitudeOptions,
+    warm: Option<&mut WarmStart>,
 ) -> Result<MinAltitudeResult> {
     let line = Line {
         ev: Evaluator::new(model, constraints)?,
@@ -310,6 +368,7 @@ pub fn min_altitude(
         &options.scan,
         Extreme::Lowest,
         options.full_report,
+        warm,
     )?;
     Ok(MinAltitudeResult { min_altitude, search })
 }
@@ -371,7 +430,7 @@ pub fn latest_opening(
         label: &label,
         unit,
     };
-    let (mut search, latest) = search(&line, range, tolerance, &scan, extreme, true)?;
+    let (mut search, latest) = search(&line, range, tolerance, &scan, extreme, true, None)?;
     search.flights += extra;
     Ok(LatestOpeningResult {
         event: event.to_string(),

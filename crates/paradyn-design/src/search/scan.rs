@@ -5,7 +5,7 @@ use paradyn_sim::model::Param;
 use paradyn_sim::Summary;
 use rayon::prelude::*;
 
-use super::{BestInfeasible, Crossing, Direction, Extreme, ScanOptions, ScanRow, SearchReport};
+use super::{BestInfeasible, Crossing, Direction, Extreme, ScanOptions, ScanRow, SearchReport, WarmStart};
 use crate::constraints::Evaluation;
 use crate::error::{DesignError, DesignOption, Result};
 use crate::variant::{Evaluator, Setting};
@@ -61,6 +61,8 @@ const MIN_COARSE_INTERVALS: usize = 4;
 const MAX_ROUNDS: usize = 64;
 /// Bisection steps per feasibility change.
 const MAX_BISECTIONS: usize = 200;
+/// Most halvings of the grid step [`Lattice`] indexes (beyond, plain bisection).
+const MAX_HINT_HALVINGS: u32 = 62;
 
 /// The flights a search has used against its budget.
 struct Budget<'a> {
@@ -203,22 +205,36 @@ fn scan_and_refine(
     range: (f64, f64),
     scan: &ScanOptions,
     early_stop: bool,
+    warm: Option<&WarmStart>,
     budget: &mut Budget<'_>,
 ) -> Result<Vec<Sample>> {
     let grid = initial_points(range.0, range.1, scan.points);
     let mut samples: Vec<Sample> = Vec::new();
     if early_stop {
         // Without the full report a lowest-value search only needs the coarse points up to
-        // the first feasible one: evaluate them bottom-up in small batches and stop there.
+        // the first feasible one: evaluate them bottom-up in small batches and stop there;
+        // warm-started, the previous search's seeds and every grid value below them first.
         let all: Vec<(f64, Option<usize>)> = grid.iter().enumerate().map(|(k, &x)| (x, Some(k))).collect();
-        for chunk in all.chunks(EARLY_BATCH) {
-            budget.take(chunk.len())?;
-            samples.extend(line.many(chunk)?);
+        let mut rest = &all[..];
+        if let Some(top) = warm.and_then(|w| w.seeds.last().copied()) {
+            let below = all.iter().take_while(|(x, _)| *x < top).count();
+            let mut first = all[..below].to_vec();
+            let seeds = warm.map_or(&[][..], |w| &w.seeds[..]);
+            first.extend(seeds.iter().filter(|x| !grid.contains(x)).map(|&x| (x, None)));
+            budget.take(first.len())?;
+            samples.extend(line.many(&first)?);
+            samples.sort_by(|a, b| a.x.total_cmp(&b.x));
+            rest = &all[below..];
+        }
+        for chunk in rest.chunks(EARLY_BATCH) {
             if samples.iter().any(|s| s.eval.feasible) {
                 break;
             }
+            budget.take(chunk.len())?;
+            samples.extend(line.many(chunk)?);
         }
-        // Every grid value below the last flown one is flown: no coarse interval is left.
+        // Every grid value below the lowest feasible sample is flown: no coarse interval is
+        // left below it.
     } else {
         let first: Vec<(f64, Option<usize>)> = coarse_indices(grid.len())
             .into_iter()
@@ -246,31 +262,20 @@ fn scan_and_refine(
     Ok(samples)
 }
 
-/// Bisect the change between `a` and `b` to `tolerance`.
+/// Bisect the change between `a` and `b` to `tolerance`; with a hint (the previous warm
+/// search's answer, and the lattice of the cold bisection's values) see [`bisect_from_hint`].
 fn bisect_change(
     line: &Line<'_>,
     a: &Sample,
     b: &Sample,
     tolerance: f64,
+    hint: Option<(f64, Lattice)>,
     budget: &mut Budget<'_>,
 ) -> Result<(Crossing, Sample)> {
-    let (mut l, mut u) = (a.clone(), b.clone());
-    let mut bisected = true;
-    let mut iters = 0;
-    while u.x - l.x > tolerance {
-        if iters >= MAX_BISECTIONS {
-            bisected = false;
-            break;
-        }
-        budget.take(1)?;
-        let m = line.at(0.5 * (l.x + u.x))?;
-        iters += 1;
-        if m.eval.feasible == l.eval.feasible {
-            l = m;
-        } else {
-            u = m;
-        }
-    }
+    let (l, u, bisected) = match hint.filter(|_| b.x - a.x > tolerance) {
+        Some((h, lattice)) => bisect_from_hint(line, (a, b), lattice, h, budget)?,
+        None => bisect_plain(line, a, b, tolerance, budget)?,
+    };
     let (feas, infeas) = if l.eval.feasible { (&l, &u) } else { (&u, &l) };
     let crossing = Crossing {
         direction: if u.eval.feasible {
@@ -285,6 +290,102 @@ fn bisect_change(
         violated: infeas.eval.violated(),
     };
     Ok((crossing, feas.clone()))
+}
+
+/// Plain bisection of `a`–`b` to `tolerance`: the final ends, and whether it got there.
+fn bisect_plain(
+    line: &Line<'_>,
+    a: &Sample,
+    b: &Sample,
+    tolerance: f64,
+    budget: &mut Budget<'_>,
+) -> Result<(Sample, Sample, bool)> {
+    let (mut l, mut u) = (a.clone(), b.clone());
+    let mut iters = 0;
+    while u.x - l.x > tolerance {
+        if iters >= MAX_BISECTIONS {
+            return Ok((l, u, false));
+        }
+        budget.take(1)?;
+        let m = line.at(0.5 * (l.x + u.x))?;
+        iters += 1;
+        if m.eval.feasible == l.eval.feasible {
+            l = m;
+        } else {
+            u = m;
+        }
+    }
+    Ok((l, u, true))
+}
+
+/// The values the cold search's bisection ends on: `lo + k·δ`, `δ` the grid step halved until
+/// it is within `tolerance` (a cold scan's intervals are the grid's steps halved, and
+/// bisection halves them to that spacing). `None` when more than [`MAX_HINT_HALVINGS`] halvings.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Lattice {
+    lo: f64,
+    delta: f64,
+}
+
+impl Lattice {
+    pub(crate) fn new(range: (f64, f64), points: usize, tolerance: f64) -> Option<Self> {
+        let step = (range.1 - range.0) / (points - 1) as f64;
+        let halvings = (step / tolerance).log2().ceil().max(0.0);
+        (halvings <= MAX_HINT_HALVINGS as f64).then(|| Self {
+            lo: range.0,
+            delta: step / (1u64 << halvings as u32) as f64,
+        })
+    }
+
+    fn index(&self, x: f64) -> u64 {
+        ((x - self.lo) / self.delta).round().max(0.0) as u64
+    }
+
+    fn at(&self, k: u64) -> f64 {
+        self.lo + self.delta * k as f64
+    }
+}
+
+/// Bisection of `a`–`b` on the lattice of the cold bisection's final values, starting from
+/// the two of them at and just below `hint` (flown together): when the change has not moved
+/// past them, 2 flights; otherwise the narrowed bracket is halved on the same values. The
+/// final bracket is two neighbouring values, so where the feasibility changes once in `a`–`b`
+/// the answer is the cold search's, whatever the hint and whatever samples bracket it.
+fn bisect_from_hint(
+    line: &Line<'_>,
+    (a, b): (&Sample, &Sample),
+    lattice: Lattice,
+    hint: f64,
+    budget: &mut Budget<'_>,
+) -> Result<(Sample, Sample, bool)> {
+    let (mut lo, mut hi) = ((lattice.index(a.x), a.clone()), (lattice.index(b.x), b.clone()));
+    let j = lattice.index(hint);
+    let pair: Vec<u64> = [j.saturating_sub(1), j]
+        .into_iter()
+        .filter(|&k| k > lo.0 && k < hi.0)
+        .collect();
+    budget.take(pair.len())?;
+    let xs: Vec<(f64, Option<usize>)> = pair.iter().map(|&k| (lattice.at(k), None)).collect();
+    for (m, &k) in line.many(&xs)?.into_iter().zip(&pair) {
+        if k > lo.0 && k < hi.0 {
+            if m.eval.feasible == lo.1.eval.feasible {
+                lo = (k, m);
+            } else {
+                hi = (k, m);
+            }
+        }
+    }
+    while hi.0 > lo.0 + 1 {
+        let k = lo.0 + (hi.0 - lo.0) / 2;
+        budget.take(1)?;
+        let m = line.at(lattice.at(k))?;
+        if m.eval.feasible == lo.1.eval.feasible {
+            lo = (k, m);
+        } else {
+            hi = (k, m);
+        }
+    }
+    Ok((lo.1, hi.1, true))
 }
 
 /// The answer of a search: its value, the sample there, the binding constraints, and
@@ -304,6 +405,7 @@ fn crossings_and_answer(
     tolerance: f64,
     extreme: Extreme,
     full_report: bool,
+    hint: Option<(f64, Lattice)>,
     budget: &mut Budget<'_>,
 ) -> Result<(Vec<Crossing>, Answer)> {
     let changes: Vec<usize> = (0..samples.len() - 1)
@@ -330,7 +432,8 @@ fn crossings_and_answer(
         if !(full_report || wanted) {
             continue;
         }
-        let (c, feas) = bisect_change(line, &samples[i], &samples[i + 1], tolerance, budget)?;
+        let h = hint.filter(|_| wanted);
+        let (c, feas) = bisect_change(line, &samples[i], &samples[i + 1], tolerance, h, budget)?;
         if wanted {
             answer.value = Some(feas.x);
             answer.binding = c.violated.clone();
@@ -339,6 +442,25 @@ fn crossings_and_answer(
         crossings.push(c);
     }
     Ok((crossings, answer))
+}
+
+/// What the next warm-started search flies first: both ends of every interval below the
+/// lowest feasible sample (and of the one that reaches it) that the refinement closed to
+/// `resolution` because its ends differ in feasibility or discrete state, in increasing order.
+fn seeds(samples: &[Sample], resolution: f64) -> Vec<f64> {
+    let upto = samples.iter().position(|s| s.eval.feasible).map_or(0, |f| f + 1);
+    let mut out: Vec<f64> = Vec::new();
+    for w in samples[..upto].windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let change = a.eval.feasible != b.eval.feasible || a.state != b.state;
+        if change && b.x - a.x <= resolution {
+            if out.last() != Some(&a.x) {
+                out.push(a.x);
+            }
+            out.push(b.x);
+        }
+    }
+    out
 }
 
 /// The sample closest to feasibility, when none is feasible.
@@ -381,6 +503,7 @@ pub(crate) fn search(
     scan: &ScanOptions,
     extreme: Extreme,
     full_report: bool,
+    mut warm: Option<&mut WarmStart>,
 ) -> Result<(SearchReport, Option<f64>)> {
     check_search(range, tolerance, scan)?;
     let mut budget = Budget {
@@ -389,9 +512,18 @@ pub(crate) fn search(
         label: line.label,
     };
     let early_stop = !full_report && extreme == Extreme::Lowest;
-    let samples = scan_and_refine(line, range, scan, early_stop, &mut budget)?;
+    let warm_in = warm.as_deref().filter(|_| early_stop);
+    let lattice = Lattice::new(range, scan.points, tolerance);
+    let hint = warm_in.and_then(|w| w.answer).zip(lattice);
+    let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut budget)?;
     let (crossings, answer) =
-        crossings_and_answer(line, &samples, tolerance, extreme, full_report, &mut budget)?;
+        crossings_and_answer(line, &samples, tolerance, extreme, full_report, hint, &mut budget)?;
+    if let Some(w) = warm.as_deref_mut() {
+        *w = WarmStart {
+            seeds: seeds(&samples, scan.resolution),
+            answer: answer.value,
+        };
+    }
     let scenario_value = line.ev.value(line.label, line.param)?;
     let mut flights = budget.used;
     let at_scenario = if full_report {
