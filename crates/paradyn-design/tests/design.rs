@@ -1,8 +1,9 @@
 //! The searches and the optimiser against independent references: brute-force scans that
 //! fly the model directly and check the limits themselves, and a closed form.
 use paradyn_design::{
-    latest_opening, min_altitude, optimize, Constraints, ImpactVelocityKind, LatestOpeningOptions,
-    MinAltitudeOptions, Objective, OpeningLoadLimit, OptimizeOptions, Variable,
+    latest_opening, min_altitude, min_altitude_warm, optimize, Constraints, ImpactVelocityKind,
+    LatestOpeningOptions, MinAltitudeOptions, Objective, OpeningLoadLimit, OptimizeOptions, Variable,
+    WarmStart,
 };
 use paradyn_sim::model::{Param, G};
 use paradyn_sim::{fly_summary, Model};
@@ -416,4 +417,96 @@ fn the_scan_finds_a_free_fall_window_known_in_closed_form() {
     };
     assert!(f(c[1].feasible_value) && !f(c[1].lower));
     assert!(f(h1 - 0.02) && !f(h1 + 0.02) && !f(h_t));
+}
+
+#[test]
+fn warm_started_searches_give_the_cold_answers_bit_for_bit() {
+    // A sequence of nearby designs as an optimiser visits them (drag area and rocket delay
+    // stepping up and down), searched with the optimiser's inner options: each warm search
+    // (seeded by the previous one) answers exactly what a cold search of the same design
+    // answers, and the sequence costs fewer flights.
+    let (m0, _) = load("configs/sirac.json");
+    let cons = Constraints {
+        max_impact_velocity: Some(7.0),
+        max_opening_load: vec![OpeningLoadLimit {
+            parachute: "drag".into(),
+            limit: 40_000.0,
+        }],
+        ..Constraints::default()
+    };
+    let area = Variable::new(&m0, "parachutes.drag.area", 30.0, 80.0)
+        .unwrap()
+        .param;
+    let delay = Variable::new(&m0, "sequence.rocket.trigger.delay", 0.5, 4.0)
+        .unwrap()
+        .param;
+    let timer = Variable::new(&m0, "sequence.timer1.trigger.time", 3.0, 12.0)
+        .unwrap()
+        .param;
+    let inner = OptimizeOptions::default().inner;
+    let mut warm = WarmStart::new();
+    let (mut cold_flights, mut warm_flights) = (0, 0);
+    for (i, (a, d, t)) in [
+        (40.5, 3.0, 9.0),
+        (45.0, 2.5, 8.0),
+        (47.0, 2.4, 8.1),
+        (60.0, 1.0, 4.0),
+        (58.0, 0.6, 3.1),
+        (58.1, 0.5, 3.0),
+        (58.2, 0.52, 3.0),
+        (70.0, 0.5, 3.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut m = m0.clone();
+        m.set(area, a).unwrap();
+        m.set(delay, d).unwrap();
+        m.set(timer, t).unwrap();
+        let cold = min_altitude(&m, &cons, &inner).unwrap();
+        let hot = min_altitude_warm(&m, &cons, &inner, &mut warm).unwrap();
+        assert_eq!(
+            hot.min_altitude.map(f64::to_bits),
+            cold.min_altitude.map(f64::to_bits),
+            "design {i}: warm {:?}, cold {:?}",
+            hot.min_altitude,
+            cold.min_altitude
+        );
+        assert_eq!(warm.answer(), cold.min_altitude);
+        cold_flights += cold.search.flights;
+        warm_flights += hot.search.flights;
+    }
+    assert!(
+        warm_flights < cold_flights,
+        "warm {warm_flights}, cold {cold_flights}"
+    );
+}
+
+#[test]
+fn a_warm_start_from_another_design_still_finds_the_lowest_window() {
+    // window.json's feasible set has a low window (35.28 m, binding: the pilot fully open)
+    // below an infeasible band. Seeded by a search of a design whose answer is far above,
+    // the warm search still answers the cold one (checked against the brute force in
+    // min_altitude_non_interval_feasible_set): the grid below the seeds is flown first.
+    let (m, _) = load("tests/data/design/window.json");
+    let (sirac, _) = load("configs/sirac.json");
+    let cons = Constraints::default();
+    let inner = OptimizeOptions::default().inner;
+    let mut warm = WarmStart::new();
+    let high = min_altitude_warm(&sirac, &cons, &inner, &mut warm).unwrap();
+    assert!(high.min_altitude.unwrap() > 100.0);
+    let hot = min_altitude_warm(&m, &cons, &inner, &mut warm).unwrap();
+    let cold = min_altitude(&m, &cons, &inner).unwrap();
+    assert_eq!(
+        hot.min_altitude.map(f64::to_bits),
+        cold.min_altitude.map(f64::to_bits)
+    );
+    let f = |x: f64| {
+        let mut mm = m.clone();
+        mm.set(Param::RELEASE_ALTITUDE, x).unwrap();
+        let s = fly_summary(&mm).unwrap();
+        paradyn_design::evaluate(&mm, &s, &cons).feasible
+    };
+    let h = hot.min_altitude.unwrap();
+    assert!(f(h) && !f(h - 0.01) && h < 40.0, "{h}");
 }

@@ -223,8 +223,10 @@ fn scan_and_refine(
             first.extend(seeds.iter().filter(|x| !grid.contains(x)).map(|&x| (x, None)));
             budget.take(first.len())?;
             samples.extend(line.many(&first)?);
-            samples.sort_by(|a, b| a.x.total_cmp(&b.x));
             rest = &all[below..];
+            let cell = cell_width(&grid, scan.resolution);
+            gallop(line, &mut samples, top, cell, rest.first().map(|p| p.0), budget)?;
+            samples.sort_by(|a, b| a.x.total_cmp(&b.x));
         }
         for chunk in rest.chunks(EARLY_BATCH) {
             if samples.iter().any(|s| s.eval.feasible) {
@@ -260,6 +262,40 @@ fn scan_and_refine(
         samples.sort_by(|a, b| a.x.total_cmp(&b.x));
     }
     Ok(samples)
+}
+
+/// The width of the intervals the scan stops refining at: the grid step halved until it is
+/// within `resolution`.
+fn cell_width(grid: &[f64], resolution: f64) -> f64 {
+    let mut w = grid.get(1).map_or(resolution, |g| g - grid[0]);
+    while w > resolution {
+        w *= 0.5;
+    }
+    w
+}
+
+/// With no feasible sample yet, fly `top + cell·2^k`, k = 0, 1, …, below `next` (the next
+/// grid value, else the range's top is the last grid value already flown) until one is
+/// feasible: a warm search whose answer moved up finds its bracket near the previous one.
+fn gallop(
+    line: &Line<'_>,
+    samples: &mut Vec<Sample>,
+    top: f64,
+    cell: f64,
+    next: Option<f64>,
+    budget: &mut Budget<'_>,
+) -> Result<()> {
+    let mut step = cell;
+    while !samples.iter().any(|s| s.eval.feasible) {
+        let x = top + step;
+        if next.is_none_or(|n| x >= n) || !x.is_finite() {
+            break;
+        }
+        budget.take(1)?;
+        samples.push(line.at(x)?);
+        step *= 2.0;
+    }
+    Ok(())
 }
 
 /// Bisect the change between `a` and `b` to `tolerance`; with a hint (the previous warm
@@ -375,8 +411,13 @@ fn bisect_from_hint(
             }
         }
     }
+    let mut halved = true;
     while hi.0 > lo.0 + 1 {
-        let k = lo.0 + (hi.0 - lo.0) / 2;
+        let gap = hi.0 - lo.0;
+        let k = match secant_index((lo.0, &lo.1), (hi.0, &hi.1)).filter(|_| halved) {
+            Some(k) => k,
+            None => lo.0 + gap / 2,
+        };
         budget.take(1)?;
         let m = line.at(lattice.at(k))?;
         if m.eval.feasible == lo.1.eval.feasible {
@@ -384,8 +425,24 @@ fn bisect_from_hint(
         } else {
             hi = (k, m);
         }
+        halved = 2 * (hi.0 - lo.0) <= gap;
     }
     Ok((lo.1, hi.1, true))
+}
+
+/// The lattice index strictly inside `lo`–`hi` nearest the zero of the worst relative slack's
+/// secant, when both ends' slacks are finite and agree in sign with their feasibility.
+fn secant_index((i, a): (u64, &Sample), (j, b): (u64, &Sample)) -> Option<u64> {
+    let agrees = |p: &Sample| {
+        let f = p.eval.worst_slack;
+        f.is_finite() && (f >= 0.0) == p.eval.feasible
+    };
+    let (fa, fb) = (a.eval.worst_slack, b.eval.worst_slack);
+    if !(agrees(a) && agrees(b)) || fa == fb {
+        return None;
+    }
+    let k = i as f64 + (j - i) as f64 * fa / (fa - fb);
+    k.is_finite().then(|| (k.round() as u64).clamp(i + 1, j - 1))
 }
 
 /// The answer of a search: its value, the sample there, the binding constraints, and

@@ -507,7 +507,9 @@ fn run_min_altitude(c: &DesignCommand, p: Prepared) -> Result<ExitCode> {
     let (sc, cons, out, detail) = p.into_parts();
     let r = paradyn_design::min_altitude(&sc.model, &cons, &o).map_err(|e| lib_err(&sc.path, e))?;
     let js = json(&r)?;
-    write_out(out, &js, Some(("scan.csv", scan_csv(&r.search, &sc.model))))?;
+    // scan.csv is built only for an output directory (it is most of the work after the search).
+    let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
+    write_out(out, &js, csv)?;
     print_result(c.format, &js, || {
         search_text(
             &format!("{} — minimum release altitude", sc.model.name()),
@@ -555,7 +557,9 @@ fn run_latest_opening(c: &DesignCommand, p: Prepared, event: &str) -> Result<Exi
     o.scan = Some(scan);
     let r = paradyn_design::latest_opening(&sc.model, event, &cons, &o).map_err(|e| lib_err(&sc.path, e))?;
     let js = json(&r)?;
-    write_out(out, &js, Some(("scan.csv", scan_csv(&r.search, &sc.model))))?;
+    // scan.csv is built only for an output directory (it is most of the work after the search).
+    let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
+    write_out(out, &js, csv)?;
     let what = if dim == Dimension::Length {
         format!("lowest trigger height of {event}")
     } else {
