@@ -9,6 +9,11 @@
 //! evaluation log, so results do not depend on the thread count. The reported optimum is the
 //! best *feasible* design seen; when the best penalised design is infeasible it is moved onto
 //! the feasible side by bisection toward the best feasible design (the polish).
+//!
+//! For [`Objective::MinAltitude`] each candidate's inner search is warm-started from the
+//! previous candidate of the same start ([`crate::min_altitude_warm`]: the same guarantee and,
+//! where both scans see the same lowest change, the same answer as a cold search); the
+//! start design, the polish and the final report search run cold.
 use paradyn_sim::model::{Model, Param};
 use paradyn_sim::Summary;
 use rayon::prelude::*;

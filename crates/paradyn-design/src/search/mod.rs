@@ -13,11 +13,14 @@
 //! - feasibility differs at its ends (so a window inside a crossing bracket is not missed);
 //! - the discrete state differs at its ends (which events fired, which canopies finished
 //!   filling: the places where constraint values jump);
-//! - some constraint's relative slack `m` could reach zero inside it while changing at twice
-//!   the steepest secant slope `S` of that slack over the interval and its two neighbours:
-//!   `|m_a| + |m_b| < 2·S·(b − a)` (intervals across a state change do not count as slopes).
-//!   Every constraint row is tested, not only the worst one, so a row heading for its limit
-//!   under another row's flat slack is seen.
+//! - the slacks allow a change inside when each constraint's relative slack `m` changes at
+//!   most at twice the steepest secant slope `S` of that slack over the interval and its two
+//!   neighbours (intervals across a state change do not count as slopes): between two
+//!   feasible ends, some row could reach zero, `|m_a| + |m_b| < 2·S·(b − a)` (every row is
+//!   tested, not only the worst one, so a row heading for its limit under another row's flat
+//!   slack is seen); between two infeasible ends, no row stays negative throughout, i.e. none
+//!   has `m_a, m_b < 0` and `|m_a| + |m_b| ≥ 2·S·(b − a)` (such a row rules out a feasible
+//!   value inside under the same bound, whatever the other rows do).
 //!
 //! Where every constraint is far from its limit compared with how fast it changes, the scan
 //! stays coarse — coarser than the grid where all its rows are flat (the SIRAC descent above
@@ -26,6 +29,10 @@
 //! that leaves no trace in the slacks and states of the scanned points around it, can be
 //! missed. Flights of one round run in parallel (rayon); the points of a round depend only on
 //! the previous rounds, so results do not depend on the number of threads.
+//!
+//! Without the full report (the optimiser's inner search) the scan can be warm-started from
+//! the previous search on a nearby model ([`min_altitude_warm`]): same stopping rule, same
+//! answers where both find the same lowest change.
 //!
 //! This search makes no assumption on the shape of the feasible set. Where one model's lowest
 //! feasible height is wanted many times over (a Monte Carlo's samples) and the feasible heights

@@ -560,7 +560,7 @@ pub(crate) fn search(
     scan: &ScanOptions,
     extreme: Extreme,
     full_report: bool,
-    mut warm: Option<&mut WarmStart>,
+    warm: Option<&mut WarmStart>,
 ) -> Result<(SearchReport, Option<f64>)> {
     check_search(range, tolerance, scan)?;
     let mut budget = Budget {
@@ -575,7 +575,7 @@ pub(crate) fn search(
     let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut budget)?;
     let (crossings, answer) =
         crossings_and_answer(line, &samples, tolerance, extreme, full_report, hint, &mut budget)?;
-    if let Some(w) = warm.as_deref_mut() {
+    if let Some(w) = warm {
         *w = WarmStart {
             seeds: seeds(&samples, scan.resolution),
             answer: answer.value,
