@@ -61,6 +61,18 @@ fn height_at(traj: &paradyn_sim::summary::Trajectory, t: f64) -> f64 {
     h00 * a.h + h10 * dt * a.vh + h01 * b.h + h11 * dt * b.vh
 }
 
+/// An impact-speed limit (m/s) and one parachute's opening-load limit (N).
+fn limits(vmax: f64, chute: &str, load: f64) -> Constraints {
+    Constraints {
+        max_impact_velocity: Some(vmax),
+        max_opening_load: vec![OpeningLoadLimit {
+            parachute: chute.into(),
+            limit: load,
+        }],
+        ..Constraints::default()
+    }
+}
+
 /// Brute force: a uniform scan with `step`, then a 1 cm scan across each change.
 fn brute_changes(f: &dyn Fn(f64) -> bool, lo: f64, hi: f64, step: f64) -> Vec<(f64, bool)> {
     let n = ((hi - lo) / step).round() as usize;
@@ -88,14 +100,7 @@ fn brute_changes(f: &dyn Fn(f64) -> bool, lo: f64, hi: f64, step: f64) -> Vec<(f
 #[test]
 fn min_altitude_sirac_matches_brute_force() {
     let (m, _) = load("configs/sirac.json");
-    let cons = Constraints {
-        max_impact_velocity: Some(7.0),
-        max_opening_load: vec![OpeningLoadLimit {
-            parachute: "drag".into(),
-            limit: 45_000.0,
-        }],
-        ..Constraints::default()
-    };
+    let cons = limits(7.0, "drag", 45_000.0);
     let r = min_altitude(&m, &cons, &MinAltitudeOptions::default()).unwrap();
     let h = r.min_altitude.unwrap();
     let f = |x: f64| feasible_independent(&m, Param::RELEASE_ALTITUDE, x, 7.0, &[("drag", 45_000.0)]);
@@ -426,14 +431,7 @@ fn warm_started_searches_give_the_cold_answers_bit_for_bit() {
     // (seeded by the previous one) answers exactly what a cold search of the same design
     // answers, and the sequence costs fewer flights.
     let (m0, _) = load("configs/sirac.json");
-    let cons = Constraints {
-        max_impact_velocity: Some(7.0),
-        max_opening_load: vec![OpeningLoadLimit {
-            parachute: "drag".into(),
-            limit: 40_000.0,
-        }],
-        ..Constraints::default()
-    };
+    let cons = limits(7.0, "drag", 40_000.0);
     let area = Variable::new(&m0, "parachutes.drag.area", 30.0, 80.0)
         .unwrap()
         .param;

@@ -216,11 +216,13 @@ fn scan_and_refine(
         // warm-started, the previous search's seeds and every grid value below them first.
         let all: Vec<(f64, Option<usize>)> = grid.iter().enumerate().map(|(k, &x)| (x, Some(k))).collect();
         let mut rest = &all[..];
-        if let Some(top) = warm.and_then(|w| w.seeds.last().copied()) {
-            let below = all.iter().take_while(|(x, _)| *x < top).count();
+        let inside = |x: &&f64| **x >= range.0 && **x <= range.1;
+        let seeds: Vec<f64> = warm.map_or(Vec::new(), |w| w.seeds.iter().filter(inside).copied().collect());
+        if let Some(&top) = seeds.last() {
+            let below = all.iter().take_while(|(x, _)| *x <= top).count();
             let mut first = all[..below].to_vec();
-            let seeds = warm.map_or(&[][..], |w| &w.seeds[..]);
-            first.extend(seeds.iter().filter(|x| !grid.contains(x)).map(|&x| (x, None)));
+            let off_grid = seeds.iter().filter(|x| !grid.contains(x));
+            first.extend(off_grid.map(|&x| (x, None)));
             budget.take(first.len())?;
             samples.extend(line.many(&first)?);
             rest = &all[below..];
@@ -309,7 +311,7 @@ fn bisect_change(
     budget: &mut Budget<'_>,
 ) -> Result<(Crossing, Sample)> {
     let (l, u, bisected) = match hint.filter(|_| b.x - a.x > tolerance) {
-        Some((h, lattice)) => bisect_from_hint(line, (a, b), lattice, h, budget)?,
+        Some((h, lattice)) => bisect_from_hint(line, (a, b), (lattice, h), tolerance, budget)?,
         None => bisect_plain(line, a, b, tolerance, budget)?,
     };
     let (feas, infeas) = if l.eval.feasible { (&l, &u) } else { (&u, &l) };
@@ -390,8 +392,8 @@ impl Lattice {
 fn bisect_from_hint(
     line: &Line<'_>,
     (a, b): (&Sample, &Sample),
-    lattice: Lattice,
-    hint: f64,
+    (lattice, hint): (Lattice, f64),
+    tolerance: f64,
     budget: &mut Budget<'_>,
 ) -> Result<(Sample, Sample, bool)> {
     let (mut lo, mut hi) = ((lattice.index(a.x), a.clone()), (lattice.index(b.x), b.clone()));
@@ -426,6 +428,10 @@ fn bisect_from_hint(
             hi = (k, m);
         }
         halved = 2 * (hi.0 - lo.0) <= gap;
+    }
+    if hi.1.x - lo.1.x > tolerance {
+        // Ends off the lattice (a resolution finer than the tolerance): finish plainly.
+        return bisect_plain(line, &lo.1, &hi.1, tolerance, budget);
     }
     Ok((lo.1, hi.1, true))
 }
