@@ -9,6 +9,11 @@
 //! evaluation log, so results do not depend on the thread count. The reported optimum is the
 //! best *feasible* design seen; when the best penalised design is infeasible it is moved onto
 //! the feasible side by bisection toward the best feasible design (the polish).
+//!
+//! For [`Objective::MinAltitude`] each candidate's inner search is warm-started from the
+//! previous candidate of the same start ([`crate::min_altitude_warm`]: the same guarantee and,
+//! where both scans see the same lowest change, the same answer as a cold search); the
+//! start design, the polish and the final report search run cold.
 use paradyn_sim::model::{Model, Param};
 use paradyn_sim::Summary;
 use rayon::prelude::*;
@@ -383,7 +388,7 @@ fn polish(
         if a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9) {
             break;
         }
-        let pt = d.point(&d.x_of(&mid), inner);
+        let pt = d.point(&d.x_of(&mid), inner, None);
         g.evaluations += 1;
         match pt {
             Ok(pt) => {
@@ -466,7 +471,7 @@ pub fn optimize(
         .zip(&x_start)
         .map(|(v, &x)| ((x - v.lo) / (v.hi - v.lo)).clamp(0.0, 1.0))
         .collect();
-    let start_point = d.point(&d.x_of(&u_start), &options.inner)?;
+    let start_point = d.point(&d.x_of(&u_start), &options.inner, None)?;
     let scale = if start_point.objective.is_finite() && start_point.objective > 0.0 {
         start_point.objective
     } else {
@@ -485,7 +490,7 @@ pub fn optimize(
     } else {
         &options.inner
     };
-    let opt = d.point(&x_opt, report)?;
+    let opt = d.point(&x_opt, report, None)?;
     g.flights += opt.flights;
     let mut opt_eval = opt.eval.clone();
     for v in opt_eval.values.iter_mut() {

@@ -5,7 +5,7 @@ use paradyn_sim::model::Param;
 use paradyn_sim::Summary;
 use rayon::prelude::*;
 
-use super::{BestInfeasible, Crossing, Direction, Extreme, ScanOptions, ScanRow, SearchReport};
+use super::{BestInfeasible, Crossing, Direction, Extreme, ScanOptions, ScanRow, SearchReport, WarmStart};
 use crate::constraints::Evaluation;
 use crate::error::{DesignError, DesignOption, Result};
 use crate::variant::{Evaluator, Setting};
@@ -61,6 +61,8 @@ const MIN_COARSE_INTERVALS: usize = 4;
 const MAX_ROUNDS: usize = 64;
 /// Bisection steps per feasibility change.
 const MAX_BISECTIONS: usize = 200;
+/// Most halvings of the grid step [`Lattice`] indexes (beyond, plain bisection).
+const MAX_HINT_HALVINGS: u32 = 62;
 
 /// The flights a search has used against its budget.
 struct Budget<'a> {
@@ -112,21 +114,35 @@ fn coarse_indices(n: usize) -> Vec<usize> {
 }
 
 /// Something could change between `a` and `b` (interval `i` of the sorted samples `s`): their
-/// feasibility differs, their discrete state differs, or some constraint's relative slack
-/// could reach zero inside, changing at twice the steepest secant slope `S` of that slack over
-/// the interval and its neighbours (see [`steepest`]): `|m_a| + |m_b| < 2·S·(b − a)`. Every
-/// constraint row is tested, not only the worst: a row heading for its limit under a flat
-/// worst slack (another row's) is a change coming.
+/// feasibility differs, their discrete state differs, or the constraint slacks allow a change
+/// inside when each row `r` changes at most at twice the steepest secant slope `S_r` of its
+/// relative slack over the interval and its neighbours (see [`steepest`]). Under that bound a
+/// row with slacks `m_a`, `m_b` can reach zero inside iff `|m_a| + |m_b| < 2·S_r·(b − a)`, and
+/// it stays negative throughout iff both are negative and `|m_a| + |m_b| ≥ 2·S_r·(b − a)`.
+/// Between two feasible ends an infeasible window needs one row that can reach zero (every
+/// row is tested, not only the worst: a row heading for its limit under a flat worst slack,
+/// another row's, is a change coming); between two infeasible ends a feasible window needs
+/// every row non-negative somewhere, so no row that stays negative throughout.
 fn needs_refining(s: &[Sample], i: usize) -> bool {
     let (a, b) = (&s[i], &s[i + 1]);
     if a.eval.feasible != b.eval.feasible || a.state != b.state {
         return true;
     }
     let rows = a.eval.values.len().min(b.eval.values.len());
-    (0..rows).any(|r| {
-        let (ma, mb) = (slack(a, r).abs(), slack(b, r).abs());
-        ma + mb < 2.0 * steepest(s, i, r) * (b.x - a.x)
-    })
+    let w = b.x - a.x;
+    let row = |r: usize| (slack(a, r), slack(b, r), 2.0 * steepest(s, i, r) * w);
+    slack_allows_change(a.eval.feasible, (0..rows).map(row))
+}
+
+/// The slack half of [`needs_refining`]: `rows` holds, per constraint row, its relative slacks
+/// at the two ends and the most it can change across the interval and back (`2·S_r·width`);
+/// `feasible` is the ends' common feasibility.
+fn slack_allows_change(feasible: bool, mut rows: impl Iterator<Item = (f64, f64, f64)>) -> bool {
+    if feasible {
+        rows.any(|(ma, mb, reach)| ma.abs() + mb.abs() < reach)
+    } else {
+        !rows.any(|(ma, mb, reach)| ma < 0.0 && mb < 0.0 && -(ma + mb) >= reach)
+    }
 }
 
 /// Relative slack of constraint row `r` at `p`.
@@ -189,22 +205,40 @@ fn scan_and_refine(
     range: (f64, f64),
     scan: &ScanOptions,
     early_stop: bool,
+    warm: Option<&WarmStart>,
     budget: &mut Budget<'_>,
 ) -> Result<Vec<Sample>> {
     let grid = initial_points(range.0, range.1, scan.points);
     let mut samples: Vec<Sample> = Vec::new();
     if early_stop {
         // Without the full report a lowest-value search only needs the coarse points up to
-        // the first feasible one: evaluate them bottom-up in small batches and stop there.
+        // the first feasible one: evaluate them bottom-up in small batches and stop there;
+        // warm-started, the previous search's seeds and every grid value below them first.
         let all: Vec<(f64, Option<usize>)> = grid.iter().enumerate().map(|(k, &x)| (x, Some(k))).collect();
-        for chunk in all.chunks(EARLY_BATCH) {
-            budget.take(chunk.len())?;
-            samples.extend(line.many(chunk)?);
+        let mut rest = &all[..];
+        let inside = |x: &&f64| **x >= range.0 && **x <= range.1;
+        let seeds: Vec<f64> = warm.map_or(Vec::new(), |w| w.seeds.iter().filter(inside).copied().collect());
+        if let Some(&top) = seeds.last() {
+            let below = all.iter().take_while(|(x, _)| *x <= top).count();
+            let mut first = all[..below].to_vec();
+            let off_grid = seeds.iter().filter(|x| !grid.contains(x));
+            first.extend(off_grid.map(|&x| (x, None)));
+            budget.take(first.len())?;
+            samples.extend(line.many(&first)?);
+            rest = &all[below..];
+            let cell = cell_width(&grid, scan.resolution);
+            gallop(line, &mut samples, top, cell, rest.first().map(|p| p.0), budget)?;
+            samples.sort_by(|a, b| a.x.total_cmp(&b.x));
+        }
+        for chunk in rest.chunks(EARLY_BATCH) {
             if samples.iter().any(|s| s.eval.feasible) {
                 break;
             }
+            budget.take(chunk.len())?;
+            samples.extend(line.many(chunk)?);
         }
-        // Every grid value below the last flown one is flown: no coarse interval is left.
+        // Every grid value below the lowest feasible sample is flown: no coarse interval is
+        // left below it.
     } else {
         let first: Vec<(f64, Option<usize>)> = coarse_indices(grid.len())
             .into_iter()
@@ -232,31 +266,54 @@ fn scan_and_refine(
     Ok(samples)
 }
 
-/// Bisect the change between `a` and `b` to `tolerance`.
+/// The width of the intervals the scan stops refining at: the grid step halved until it is
+/// within `resolution`.
+fn cell_width(grid: &[f64], resolution: f64) -> f64 {
+    let mut w = grid.get(1).map_or(resolution, |g| g - grid[0]);
+    while w > resolution {
+        w *= 0.5;
+    }
+    w
+}
+
+/// With no feasible sample yet, fly `top + cell·2^k`, k = 0, 1, …, below `next` (the next
+/// grid value, else the range's top is the last grid value already flown) until one is
+/// feasible: a warm search whose answer moved up finds its bracket near the previous one.
+fn gallop(
+    line: &Line<'_>,
+    samples: &mut Vec<Sample>,
+    top: f64,
+    cell: f64,
+    next: Option<f64>,
+    budget: &mut Budget<'_>,
+) -> Result<()> {
+    let mut step = cell;
+    while !samples.iter().any(|s| s.eval.feasible) {
+        let x = top + step;
+        if next.is_none_or(|n| x >= n) || !x.is_finite() {
+            break;
+        }
+        budget.take(1)?;
+        samples.push(line.at(x)?);
+        step *= 2.0;
+    }
+    Ok(())
+}
+
+/// Bisect the change between `a` and `b` to `tolerance`; with a hint (the previous warm
+/// search's answer, and the lattice of the cold bisection's values) see [`bisect_from_hint`].
 fn bisect_change(
     line: &Line<'_>,
     a: &Sample,
     b: &Sample,
     tolerance: f64,
+    hint: Option<(f64, Lattice)>,
     budget: &mut Budget<'_>,
 ) -> Result<(Crossing, Sample)> {
-    let (mut l, mut u) = (a.clone(), b.clone());
-    let mut bisected = true;
-    let mut iters = 0;
-    while u.x - l.x > tolerance {
-        if iters >= MAX_BISECTIONS {
-            bisected = false;
-            break;
-        }
-        budget.take(1)?;
-        let m = line.at(0.5 * (l.x + u.x))?;
-        iters += 1;
-        if m.eval.feasible == l.eval.feasible {
-            l = m;
-        } else {
-            u = m;
-        }
-    }
+    let (l, u, bisected) = match hint.filter(|_| b.x - a.x > tolerance) {
+        Some((h, lattice)) => bisect_from_hint(line, (a, b), (lattice, h), tolerance, budget)?,
+        None => bisect_plain(line, a, b, tolerance, budget)?,
+    };
     let (feas, infeas) = if l.eval.feasible { (&l, &u) } else { (&u, &l) };
     let crossing = Crossing {
         direction: if u.eval.feasible {
@@ -271,6 +328,127 @@ fn bisect_change(
         violated: infeas.eval.violated(),
     };
     Ok((crossing, feas.clone()))
+}
+
+/// Plain bisection of `a`–`b` to `tolerance`: the final ends, and whether it got there.
+fn bisect_plain(
+    line: &Line<'_>,
+    a: &Sample,
+    b: &Sample,
+    tolerance: f64,
+    budget: &mut Budget<'_>,
+) -> Result<(Sample, Sample, bool)> {
+    let (mut l, mut u) = (a.clone(), b.clone());
+    let mut iters = 0;
+    while u.x - l.x > tolerance {
+        if iters >= MAX_BISECTIONS {
+            return Ok((l, u, false));
+        }
+        budget.take(1)?;
+        let m = line.at(0.5 * (l.x + u.x))?;
+        iters += 1;
+        if m.eval.feasible == l.eval.feasible {
+            l = m;
+        } else {
+            u = m;
+        }
+    }
+    Ok((l, u, true))
+}
+
+/// The values the cold search's bisection ends on: `lo + k·δ`, `δ` the grid step halved until
+/// it is within `tolerance` (a cold scan's intervals are the grid's steps halved, and
+/// bisection halves them to that spacing). `None` when more than [`MAX_HINT_HALVINGS`] halvings.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Lattice {
+    lo: f64,
+    delta: f64,
+}
+
+impl Lattice {
+    pub(crate) fn new(range: (f64, f64), points: usize, tolerance: f64) -> Option<Self> {
+        let step = (range.1 - range.0) / (points - 1) as f64;
+        let halvings = (step / tolerance).log2().ceil().max(0.0);
+        (halvings <= MAX_HINT_HALVINGS as f64).then(|| Self {
+            lo: range.0,
+            delta: step / (1u64 << halvings as u32) as f64,
+        })
+    }
+
+    fn index(&self, x: f64) -> u64 {
+        ((x - self.lo) / self.delta).round().max(0.0) as u64
+    }
+
+    fn at(&self, k: u64) -> f64 {
+        self.lo + self.delta * k as f64
+    }
+}
+
+/// Bisection of `a`–`b` on the lattice of the cold bisection's final values, starting from
+/// the two of them at and just below `hint` (flown together): when the change has not moved
+/// past them, 2 flights; otherwise the narrowed bracket is halved on the same values. The
+/// final bracket is two neighbouring values, so where the feasibility changes once in `a`–`b`
+/// the answer is the cold search's, whatever the hint and whatever samples bracket it.
+fn bisect_from_hint(
+    line: &Line<'_>,
+    (a, b): (&Sample, &Sample),
+    (lattice, hint): (Lattice, f64),
+    tolerance: f64,
+    budget: &mut Budget<'_>,
+) -> Result<(Sample, Sample, bool)> {
+    let (mut lo, mut hi) = ((lattice.index(a.x), a.clone()), (lattice.index(b.x), b.clone()));
+    let j = lattice.index(hint);
+    let pair: Vec<u64> = [j.saturating_sub(1), j]
+        .into_iter()
+        .filter(|&k| k > lo.0 && k < hi.0)
+        .collect();
+    budget.take(pair.len())?;
+    let xs: Vec<(f64, Option<usize>)> = pair.iter().map(|&k| (lattice.at(k), None)).collect();
+    for (m, &k) in line.many(&xs)?.into_iter().zip(&pair) {
+        if k > lo.0 && k < hi.0 {
+            if m.eval.feasible == lo.1.eval.feasible {
+                lo = (k, m);
+            } else {
+                hi = (k, m);
+            }
+        }
+    }
+    let mut halved = true;
+    while hi.0 > lo.0 + 1 {
+        let gap = hi.0 - lo.0;
+        let k = match secant_index((lo.0, &lo.1), (hi.0, &hi.1)).filter(|_| halved) {
+            Some(k) => k,
+            None => lo.0 + gap / 2,
+        };
+        budget.take(1)?;
+        let m = line.at(lattice.at(k))?;
+        if m.eval.feasible == lo.1.eval.feasible {
+            lo = (k, m);
+        } else {
+            hi = (k, m);
+        }
+        halved = 2 * (hi.0 - lo.0) <= gap;
+    }
+    if hi.1.x - lo.1.x > tolerance {
+        // Ends off the lattice (a resolution finer than the tolerance): finish plainly.
+        return bisect_plain(line, &lo.1, &hi.1, tolerance, budget);
+    }
+    Ok((lo.1, hi.1, true))
+}
+
+/// The lattice index strictly inside `lo`–`hi` nearest the zero of the worst relative slack's
+/// secant, when both ends' slacks are finite and agree in sign with their feasibility.
+fn secant_index((i, a): (u64, &Sample), (j, b): (u64, &Sample)) -> Option<u64> {
+    let agrees = |p: &Sample| {
+        let f = p.eval.worst_slack;
+        f.is_finite() && (f >= 0.0) == p.eval.feasible
+    };
+    let (fa, fb) = (a.eval.worst_slack, b.eval.worst_slack);
+    if !(agrees(a) && agrees(b)) || fa == fb {
+        return None;
+    }
+    let k = i as f64 + (j - i) as f64 * fa / (fa - fb);
+    k.is_finite().then(|| (k.round() as u64).clamp(i + 1, j - 1))
 }
 
 /// The answer of a search: its value, the sample there, the binding constraints, and
@@ -290,6 +468,7 @@ fn crossings_and_answer(
     tolerance: f64,
     extreme: Extreme,
     full_report: bool,
+    hint: Option<(f64, Lattice)>,
     budget: &mut Budget<'_>,
 ) -> Result<(Vec<Crossing>, Answer)> {
     let changes: Vec<usize> = (0..samples.len() - 1)
@@ -316,7 +495,8 @@ fn crossings_and_answer(
         if !(full_report || wanted) {
             continue;
         }
-        let (c, feas) = bisect_change(line, &samples[i], &samples[i + 1], tolerance, budget)?;
+        let h = hint.filter(|_| wanted);
+        let (c, feas) = bisect_change(line, &samples[i], &samples[i + 1], tolerance, h, budget)?;
         if wanted {
             answer.value = Some(feas.x);
             answer.binding = c.violated.clone();
@@ -325,6 +505,25 @@ fn crossings_and_answer(
         crossings.push(c);
     }
     Ok((crossings, answer))
+}
+
+/// What the next warm-started search flies first: both ends of every interval below the
+/// lowest feasible sample (and of the one that reaches it) that the refinement closed to
+/// `resolution` because its ends differ in feasibility or discrete state, in increasing order.
+fn seeds(samples: &[Sample], resolution: f64) -> Vec<f64> {
+    let upto = samples.iter().position(|s| s.eval.feasible).map_or(0, |f| f + 1);
+    let mut out: Vec<f64> = Vec::new();
+    for w in samples[..upto].windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let change = a.eval.feasible != b.eval.feasible || a.state != b.state;
+        if change && b.x - a.x <= resolution {
+            if out.last() != Some(&a.x) {
+                out.push(a.x);
+            }
+            out.push(b.x);
+        }
+    }
+    out
 }
 
 /// The sample closest to feasibility, when none is feasible.
@@ -367,6 +566,7 @@ pub(crate) fn search(
     scan: &ScanOptions,
     extreme: Extreme,
     full_report: bool,
+    warm: Option<&mut WarmStart>,
 ) -> Result<(SearchReport, Option<f64>)> {
     check_search(range, tolerance, scan)?;
     let mut budget = Budget {
@@ -375,9 +575,18 @@ pub(crate) fn search(
         label: line.label,
     };
     let early_stop = !full_report && extreme == Extreme::Lowest;
-    let samples = scan_and_refine(line, range, scan, early_stop, &mut budget)?;
+    let warm_in = warm.as_deref().filter(|_| early_stop);
+    let lattice = Lattice::new(range, scan.points, tolerance);
+    let hint = warm_in.and_then(|w| w.answer).zip(lattice);
+    let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut budget)?;
     let (crossings, answer) =
-        crossings_and_answer(line, &samples, tolerance, extreme, full_report, &mut budget)?;
+        crossings_and_answer(line, &samples, tolerance, extreme, full_report, hint, &mut budget)?;
+    if let Some(w) = warm {
+        *w = WarmStart {
+            seeds: seeds(&samples, scan.resolution),
+            answer: answer.value,
+        };
+    }
     let scenario_value = line.ev.value(line.label, line.param)?;
     let mut flights = budget.used;
     let at_scenario = if full_report {
@@ -435,4 +644,46 @@ fn check_search(range: (f64, f64), tolerance: f64, scan: &ScanOptions) -> Result
         ));
     }
     scan.check()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::slack_allows_change;
+
+    #[test]
+    fn between_feasible_ends_one_row_that_can_reach_zero_is_a_change() {
+        // Row 2 goes from 0.3 to 0.2 over an interval where it may change by 0.6 and back:
+        // it can touch zero inside (0.3 + 0.2 < 0.6); row 1 is far from its limit.
+        assert!(slack_allows_change(
+            true,
+            [(2.0, 2.0, 0.1), (0.3, 0.2, 0.6)].into_iter()
+        ));
+        assert!(!slack_allows_change(
+            true,
+            [(2.0, 2.0, 0.1), (0.3, 0.2, 0.4)].into_iter()
+        ));
+    }
+
+    #[test]
+    fn between_infeasible_ends_a_row_negative_throughout_rules_out_a_window() {
+        // Row 1 is violated at both ends by 1 and can change by at most 1.5 across and back:
+        // its largest value inside is (−1 − 1 + 1.5)/2 < 0, so no value inside is feasible,
+        // whatever row 2 does (it crosses zero here).
+        assert!(!slack_allows_change(
+            false,
+            [(-1.0, -1.0, 1.5), (-0.1, 0.1, 5.0)].into_iter()
+        ));
+        // Row 1 could reach zero (reach 2.5 > 2): a window is possible.
+        assert!(slack_allows_change(
+            false,
+            [(-1.0, -1.0, 2.5), (-0.1, 0.1, 5.0)].into_iter()
+        ));
+        // Violated at one end only (the rows change places): possible.
+        assert!(slack_allows_change(
+            false,
+            [(-1.0, 0.5, 0.0), (0.4, -0.2, 0.0)].into_iter()
+        ));
+        // A slack that is not a number rules nothing out.
+        assert!(slack_allows_change(false, [(f64::NAN, -1.0, 0.0)].into_iter()));
+    }
 }
