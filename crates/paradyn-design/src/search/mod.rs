@@ -214,7 +214,9 @@ pub struct Crossing {
 /// The closest a search came when nothing was feasible.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BestInfeasible {
-    /// Parameter value with the largest worst relative slack (SI).
+    /// Parameter value with the largest worst relative slack (SI); slacks within 1e-5·(1 +
+    /// |slack|) of the largest are a tie (rounding on a flat slack), broken toward the wanted
+    /// extreme (the lowest altitude, the latest time).
     pub value: f64,
     /// Its smallest relative slack (negative).
     pub worst_slack: f64,

@@ -526,20 +526,40 @@ fn seeds(samples: &[Sample], resolution: f64) -> Vec<f64> {
     out
 }
 
-/// The sample closest to feasibility, when none is feasible.
-fn best_infeasible(samples: &[Sample]) -> Option<BestInfeasible> {
+/// Worst relative slacks closer than this (relative to `1 + |slack|`) are a tie: far below
+/// any difference a design decision rests on, and above the integration's rounding (the
+/// default rtol 1e-6 moves a slack by about 1e-6·(1 + |slack|) at most, and much less in a
+/// quasi-steady descent where every height lands at the same terminal velocity).
+const SLACK_TIE: f64 = 1e-5;
+
+/// The sample closest to feasibility, when none is feasible: the largest worst relative
+/// slack, ties ([`SLACK_TIE`]) going to the wanted extreme (the lowest altitude, the latest
+/// time), so that rounding noise on a flat slack does not pick an arbitrary value.
+fn best_infeasible(samples: &[Sample], extreme: Extreme) -> Option<BestInfeasible> {
     if samples.iter().any(|s| s.eval.feasible) {
         return None;
     }
-    samples
-        .iter()
-        .max_by(|a, b| a.eval.worst_slack.total_cmp(&b.eval.worst_slack))
-        .map(|s| BestInfeasible {
-            value: s.x,
-            worst_slack: s.eval.worst_slack,
-            violated: s.eval.violated(),
-            evaluation: s.eval.clone(),
-        })
+    let i = closest_to_feasible(samples.iter().map(|s| (s.x, s.eval.worst_slack)), extreme)?;
+    let s = &samples[i];
+    Some(BestInfeasible {
+        value: s.x,
+        worst_slack: s.eval.worst_slack,
+        violated: s.eval.violated(),
+        evaluation: s.eval.clone(),
+    })
+}
+
+/// The index of the `(value, worst slack)` pair with the largest slack, ties
+/// ([`SLACK_TIE`]) going to the wanted extreme of the value.
+fn closest_to_feasible(points: impl Iterator<Item = (f64, f64)> + Clone, extreme: Extreme) -> Option<usize> {
+    let top = points.clone().map(|p| p.1).max_by(f64::total_cmp)?;
+    let tie = SLACK_TIE * (1.0 + top.abs());
+    let near = points.enumerate().filter(|(_, p)| p.1 >= top - tie);
+    let best = match extreme {
+        Extreme::Lowest => near.min_by(|a, b| a.1 .0.total_cmp(&b.1 .0)),
+        Extreme::Highest => near.max_by(|a, b| a.1 .0.total_cmp(&b.1 .0)),
+    };
+    best.map(|(i, _)| i)
 }
 
 fn scan_rows(line: &Line<'_>, samples: &[Sample]) -> Vec<ScanRow> {
@@ -620,7 +640,7 @@ pub(crate) fn search(
             Vec::new()
         },
         flights,
-        best_infeasible: best_infeasible(&samples),
+        best_infeasible: best_infeasible(&samples, extreme),
         evaluation: answer.at.as_ref().map(|s| s.eval.clone()),
         summary: answer.at.map(|s| s.summary),
     };
@@ -648,7 +668,27 @@ fn check_search(range: (f64, f64), tolerance: f64, scan: &ScanOptions) -> Result
 
 #[cfg(test)]
 mod tests {
-    use super::slack_allows_change;
+    use super::{closest_to_feasible, slack_allows_change, Extreme, SLACK_TIE};
+
+    #[test]
+    fn the_closest_infeasible_value_breaks_rounding_ties_toward_the_wanted_extreme() {
+        // A flat slack (every height lands at the same terminal velocity) seen through
+        // rounding noise of 1e-9: values 2, 3 and 4 tie; the lowest is the best minimum
+        // altitude, the highest the best latest time. Value 5 is clearly closer only when
+        // its slack beats the tie band.
+        let flat = [
+            (1.0, -2.0),
+            (2.0, -1.0 - 1e-9),
+            (3.0, -1.0),
+            (4.0, -1.0 + 1e-9),
+            (5.0, -3.0),
+        ];
+        assert_eq!(closest_to_feasible(flat.into_iter(), Extreme::Lowest), Some(1));
+        assert_eq!(closest_to_feasible(flat.into_iter(), Extreme::Highest), Some(3));
+        let beats = [(1.0, -1.0), (2.0, -1.0 + 3.0 * SLACK_TIE)];
+        assert_eq!(closest_to_feasible(beats.into_iter(), Extreme::Lowest), Some(1));
+        assert_eq!(closest_to_feasible(std::iter::empty(), Extreme::Lowest), None);
+    }
 
     #[test]
     fn between_feasible_ends_one_row_that_can_reach_zero_is_a_change() {
