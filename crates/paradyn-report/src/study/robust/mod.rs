@@ -39,7 +39,7 @@ use super::monte_carlo::{sample_model, splitmix64};
 use crate::error::{Error, Result};
 use crate::spec::{Dispersion, MonteCarloSpec};
 use crate::stats;
-use sample::{Budget, Flyer, NoHeight};
+use sample::{Budget, Flyer, NoHeight, Prior};
 
 /// What is minimised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -209,6 +209,9 @@ pub struct Evaluated {
     /// Per sample: the minimum height (or the quantity), `+∞` where none / a limit is broken.
     #[serde(skip)]
     pub per_sample: Vec<f64>,
+    /// Per sample: what its search leaves for the next candidate (min-altitude only).
+    #[serde(skip)]
+    pub priors: Vec<Prior>,
     /// The bound `H_(r)` (`+∞`, written `null`: more samples without a height than the rank allows).
     #[serde(serialize_with = "finite_or_null")]
     pub bound: f64,
@@ -373,17 +376,18 @@ impl Evaluator<'_> {
         })
     }
 
-    /// One sample's value under candidate model `m` (see [`Evaluated::per_sample`]).
+    /// One sample's value under candidate model `m` (see [`Evaluated::per_sample`]), what
+    /// it leaves for the next candidate, its flights, and whether the budget ran out.
     fn sample_value(
         &self,
         m: &Model,
         spec: &MonteCarloSpec,
         i: u64,
-        guess: f64,
+        prior: &Prior,
         nominal: f64,
-    ) -> (f64, u64, bool) {
+    ) -> (f64, Prior, u64, bool) {
         let Ok(mi) = sample_model(m, spec, i).1 else {
-            return (f64::INFINITY, 0, false);
+            return (f64::INFINITY, Prior::NONE, 0, false);
         };
         let mut f = Flyer {
             model: &mi,
@@ -393,35 +397,36 @@ impl Evaluator<'_> {
         };
         let o = self.p.options;
         let r = match o.objective {
-            RobustObjective::MinAltitude => sample::min_height(&mut f, o.range, o.tolerance, guess, nominal),
+            RobustObjective::MinAltitude => sample::min_height(&mut f, o.range, o.tolerance, prior, nominal),
             obj => f.fly(None).and_then(|(mm, s)| {
                 let e = paradyn_design::evaluate(&mm, &s, self.p.limits);
                 if !e.feasible {
                     return Err(NoHeight::None("breaks a limit".into()));
                 }
-                Ok(match obj {
+                let v = match obj {
                     RobustObjective::ImpactVelocity => self.p.limits.impact_velocity.of(&s),
                     _ => s
                         .parachutes
                         .iter()
                         .filter_map(|p| p.peak_load)
                         .fold(0.0, f64::max),
-                })
+                };
+                Ok((v, Prior::UNKNOWN))
             }),
         };
         match r {
-            Ok(v) => (v, f.flights, false),
-            Err(NoHeight::None(_)) => (f64::INFINITY, f.flights, false),
-            Err(NoHeight::Budget) => (f64::INFINITY, f.flights, true),
+            Ok((v, next)) => (v, next, f.flights, false),
+            Err(NoHeight::None(_)) => (f64::INFINITY, Prior::NONE, f.flights, false),
+            Err(NoHeight::Budget) => (f64::INFINITY, Prior::NONE, f.flights, true),
         }
     }
 
-    /// Candidate `x` on `set`, each sample starting from `guesses[i]` (or `nominal`).
+    /// Candidate `x` on `set`, each sample starting from `priors[i]` (or `nominal`).
     fn evaluate(
         &self,
         x: &[f64],
         set: SampleSet,
-        guesses: Option<&[f64]>,
+        priors: Option<&[Prior]>,
         nominal: f64,
     ) -> Result<Evaluated> {
         let n = set.n;
@@ -429,21 +434,24 @@ impl Evaluator<'_> {
             let spec = self.spec_for(&m, set)?;
             Ok((m, spec))
         });
-        let (per_sample, flights) = match model_and_spec {
-            Err(_) => (vec![f64::INFINITY; n], 0),
+        let (per_sample, priors, flights) = match model_and_spec {
+            Err(_) => (vec![f64::INFINITY; n], vec![Prior::NONE; n], 0),
             Ok((m, spec)) => {
-                let r: Vec<(f64, u64, bool)> = (0..n)
+                let r: Vec<(f64, Prior, u64, bool)> = (0..n)
                     .into_par_iter()
                     .map(|i| {
-                        // +∞: no height under the previous candidate (see sample::min_height).
-                        let g = guesses.map_or(nominal, |g| g[i]);
-                        self.sample_value(&m, &spec, i as u64, g, nominal)
+                        let prior = priors.map_or(&Prior::UNKNOWN, |p| &p[i]);
+                        self.sample_value(&m, &spec, i as u64, prior, nominal)
                     })
                     .collect();
-                if r.iter().any(|v| v.2) {
+                if r.iter().any(|v| v.3) {
                     return Err(self.budget_error());
                 }
-                (r.iter().map(|v| v.0).collect(), r.iter().map(|v| v.1).sum())
+                (
+                    r.iter().map(|v| v.0).collect(),
+                    r.iter().map(|v| v.1).collect(),
+                    r.iter().map(|v| v.2).sum(),
+                )
             }
         };
         let o = self.p.options;
@@ -453,6 +461,7 @@ impl Evaluator<'_> {
             estimate: stats::quantile_of(&per_sample, o.probability),
             samples_without: per_sample.iter().filter(|h| !h.is_finite()).count(),
             per_sample,
+            priors,
             bound,
             rank,
             exact,
@@ -541,21 +550,21 @@ fn run_start(
             .map(|(v, &ui)| v.lo + ui.clamp(0.0, 1.0) * (v.hi - v.lo))
             .collect()
     };
-    // (guesses, best so far, candidates)
-    let state = Mutex::new((first.per_sample.clone(), first.clone(), 0usize));
+    // (priors, best so far, candidates)
+    let state = Mutex::new((first.priors.clone(), first.clone(), 0usize));
     let f = |u: &[f64]| -> f64 {
         if ev.budget.exhausted() {
             return 0.0;
         }
         let outside: f64 = u.iter().map(|&ui| (ui - ui.clamp(0.0, 1.0)).abs()).sum();
         let x = x_of(u);
-        let guesses = state.lock().unwrap_or_else(|p| p.into_inner()).0.clone();
-        let Ok(e) = ev.evaluate(&x, set, Some(&guesses), nominal) else {
+        let priors = state.lock().unwrap_or_else(|p| p.into_inner()).0.clone();
+        let Ok(e) = ev.evaluate(&x, set, Some(&priors), nominal) else {
             return 0.0;
         };
         let c = cost_of(&e, scale) + BOX * outside;
         let mut s = state.lock().unwrap_or_else(|p| p.into_inner());
-        s.0.clone_from(&e.per_sample);
+        s.0.clone_from(&e.priors);
         s.2 += 1;
         if outside == 0.0 && cost_of(&e, scale) < cost_of(&s.1, scale) {
             s.1 = e;
