@@ -201,3 +201,60 @@ fn robust_impact_velocity_is_bounded_at_the_scenario_height() {
         "{x}"
     );
 }
+
+/// The standard case with the drag canopy's area varied and a 45 kN drag limit: the
+/// scenario's own design (40.5 m²) has too many samples without a height for the bound.
+fn no_start_height(format: &str) -> Run {
+    paradyn(&[
+        "design",
+        SIRAC,
+        "--optimize",
+        "--minimize",
+        "min-altitude",
+        "--dispersions",
+        DISPERSIONS,
+        "--vary",
+        "parachutes.drag.area=30 m2..80 m2",
+        "--max-impact-velocity",
+        "7 m/s",
+        "--max-opening-load",
+        "drag=45 kN",
+        "--probability",
+        "0.9",
+        "--confidence",
+        "0.9",
+        "--samples",
+        "40",
+        "--search-samples",
+        "24",
+        "--starts",
+        "2",
+        "--max-iters",
+        "6",
+        "--altitude-range",
+        "50 m..1500 m",
+        "--format",
+        format,
+    ])
+    .ok()
+}
+
+#[test]
+fn a_starting_design_without_a_height_is_said_in_words() {
+    let j = no_start_height("json").json();
+    let start = &j["verification"]["start"];
+    // No bound: JSON null (the README's "Robust optimisation" section), never a number.
+    assert!(start["bound"].is_null(), "{start}");
+    let k = start["samples_without"].as_u64().unwrap();
+    // 40 samples, q = 0.9 at 90 %: the rank is 39 (P(Bin(40, 0.9) ≤ 37) = 0.777 < 0.9 ≤
+    // P(Bin(40, 0.9) ≤ 38) = 0.920), so the bound allows one sample without a height.
+    assert_eq!(start["rank"], 39);
+    assert!(k > 1, "{start}");
+    let text = no_start_height("text").stdout;
+    let want = format!(
+        "  starting design: no height up to 1500 m meets the limits with probability 0.9 on these \
+         samples ({k} of 40 have none; the bound allows at most 1)"
+    );
+    assert!(text.contains(&want), "{text}");
+    assert!(!text.contains("none m"), "{text}");
+}

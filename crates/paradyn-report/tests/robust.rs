@@ -189,3 +189,36 @@ fn a_nominal_height_at_the_bottom_of_the_searched_range_is_said_to_be_at_or_belo
     assert!(h > 50.0 && h < 405.3, "{h}");
     assert!(!r.findings[0].contains("at or below"), "{:?}", r.findings);
 }
+
+#[test]
+fn a_start_design_without_a_bound_is_said_in_words_in_the_finding_and_the_table() {
+    // The standard case with a 45 kN drag limit: the scenario's 40.5 m² drag canopy leaves
+    // too many of the 40 fresh samples without a height for the 0.9-quantile's bound.
+    let study = format!(
+        r#"{{"name": "robust", "kind": "robust-optimize", "objective": "min-altitude",
+            "vary": ["{PATH}=30 m2..80 m2"], "probability": 0.9, "confidence": 0.9,
+            "samples": 40, "search_samples": 24, "starts": 2, "max_iters": 6,
+            "range": "50 m..1500 m", "dispersions": {DISPERSIONS}}}"#
+    );
+    let r = &run(&batch_with(&study).unwrap())[0];
+    assert_eq!(r.error, None);
+    let start = &r.summary["verification"]["start"];
+    assert!(start["bound"].is_null(), "{start}");
+    let k = start["samples_without"].as_u64().unwrap();
+    // Rank 39 of 40 at q = 0.9, 90 % (P(Bin(40, 0.9) ≤ 38) = 0.920 ≥ 0.9 > 0.777 at 37).
+    let words = format!(
+        "(start design none — no height up to 1500 m meets the limits with probability 0.9 on \
+         these samples ({k} of 40 have none; the bound allows at most 1))"
+    );
+    assert!(r.findings[0].contains(&words), "{:?}", r.findings);
+    assert!(!r.findings[0].contains("— m"), "{:?}", r.findings);
+    let md = r.tables[0].to_markdown();
+    let row = md
+        .lines()
+        .find(|l| l.contains("start design: upper confidence bound"))
+        .unwrap();
+    assert!(
+        row.contains("none: no height up to 1500 m") && !row.contains("| m"),
+        "{row}"
+    );
+}

@@ -13,7 +13,7 @@ use std::process::ExitCode;
 
 use paradyn_design::quantity::{parse_quantity, parse_range};
 use paradyn_design::{Constraints, DesignSection, Variable};
-use paradyn_report::study::robust::study::nominal_height_words;
+use paradyn_report::study::robust::study::{no_bound_words, nominal_height_words};
 use paradyn_report::study::robust::{self, Progress, RobustObjective, RobustOptions, RobustResult};
 use paradyn_report::table::fmt_num;
 use paradyn_sim::units::Dimension;
@@ -235,6 +235,15 @@ fn bound_text(b: f64) -> String {
     }
 }
 
+/// `; q-quantile estimate 197.8 m` when the estimate exists without a bound, else nothing.
+fn estimate_words(e: &robust::Evaluated, u: &str) -> String {
+    if e.estimate.is_finite() {
+        format!("; q-quantile estimate {} {u}", fmt_num(e.estimate))
+    } else {
+        String::new()
+    }
+}
+
 /// The text report.
 fn text(name: &str, r: &RobustResult) -> String {
     let v = &r.verification;
@@ -269,20 +278,38 @@ fn text(name: &str, r: &RobustResult) -> String {
         "\nVerification: {} fresh samples (seed {}, the search used seed {}):",
         v.samples, v.seed, r.options.seed
     );
-    let _ = writeln!(
-        s,
-        "  q-quantile estimate {} {u}; upper {} % bound H_(r) {} {u} (r = {})",
-        bound_text(v.optimum.estimate),
-        r.confidence * 100.0,
-        bound_text(v.optimum.bound),
-        v.optimum.rank
-    );
-    let _ = writeln!(
-        s,
-        "  starting design: estimate {} {u}, bound {} {u}",
-        bound_text(v.start.estimate),
-        bound_text(v.start.bound)
-    );
+    if v.optimum.bound.is_finite() {
+        let _ = writeln!(
+            s,
+            "  q-quantile estimate {} {u}; upper {} % bound H_(r) {} {u} (r = {})",
+            fmt_num(v.optimum.estimate),
+            r.confidence * 100.0,
+            fmt_num(v.optimum.bound),
+            v.optimum.rank
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  {}{}",
+            no_bound_words(&v.optimum, r),
+            estimate_words(&v.optimum, u)
+        );
+    }
+    if v.start.bound.is_finite() {
+        let _ = writeln!(
+            s,
+            "  starting design: estimate {} {u}, bound {} {u}",
+            fmt_num(v.start.estimate),
+            fmt_num(v.start.bound)
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  starting design: {}{}",
+            no_bound_words(&v.start, r),
+            estimate_words(&v.start, u)
+        );
+    }
     if let (Some(h), Some(k), Some((lo, hi))) = (v.release_height, v.broken, v.wilson) {
         let _ = writeln!(
             s,
@@ -305,13 +332,17 @@ fn text(name: &str, r: &RobustResult) -> String {
     for (label, st) in [("search", &r.search), ("refinement", &r.refine)] {
         let _ = writeln!(
             s,
-            "\n{label}: {} samples (seed {}), {} candidates, {} flights ({:.2} per sample), best bound {} {u}",
+            "\n{label}: {} samples (seed {}), {} candidates, {} flights ({:.2} per sample), best bound {}",
             st.samples,
             st.seed,
             st.candidates,
             st.flights,
             st.mean_flights_per_sample,
-            bound_text(st.best.bound)
+            if st.best.bound.is_finite() {
+                format!("{} {u}", fmt_num(st.best.bound))
+            } else {
+                format!("none ({})", no_bound_words(&st.best, r))
+            }
         );
     }
     let _ = writeln!(

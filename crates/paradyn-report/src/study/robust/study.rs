@@ -6,7 +6,7 @@ use paradyn_sim::Model;
 use serde::Deserialize;
 use serde_json::Value;
 
-use super::{optimize, Problem, RobustObjective, RobustOptions, RobustResult};
+use super::{optimize, Evaluated, Problem, RobustObjective, RobustOptions, RobustResult};
 use crate::error::{Error, Result};
 use crate::spec::{dispersions_from_value, Dispersion, RobustSpec, Study};
 use crate::study::Output;
@@ -207,11 +207,49 @@ pub fn run(st: &Study, spec: &RobustSpec) -> Result<Output> {
     })
 }
 
-fn shown(x: f64) -> Cell {
+/// A table cell and its unit: the number, or in words why there is none (then no unit).
+fn shown(x: f64, r: &RobustResult) -> (Cell, &'static str) {
     if x.is_finite() {
-        Cell::Num(x)
+        (Cell::Num(x), r.unit)
     } else {
-        Cell::Text("none in range".into())
+        let words = match r.objective {
+            RobustObjective::MinAltitude => {
+                format!("none: no height up to {} m", fmt_num(r.options.range.1))
+            }
+            _ => "none: too many samples break a limit".into(),
+        };
+        (Cell::Text(words), "")
+    }
+}
+
+/// Why candidate `e` has no bound (its bound is `+∞`), in words: for the minimum firing
+/// height, `no height up to 1500 m meets the limits with probability 0.99 on these samples
+/// (312 of 1000 have none; the bound allows at most 4)`; for a quantity at the scenario's
+/// release height, how many samples break a limit there.
+pub fn no_bound_words(e: &Evaluated, r: &RobustResult) -> String {
+    let n = e.per_sample.len();
+    let allowed = n.saturating_sub(e.rank);
+    let k = e.samples_without;
+    match r.objective {
+        RobustObjective::MinAltitude => format!(
+            "no height up to {} m meets the limits with probability {} on these samples \
+             ({k} of {n} have none; the bound allows at most {allowed})",
+            fmt_num(r.options.range.1),
+            r.probability
+        ),
+        _ => format!(
+            "no bound: {k} of {n} samples break a limit at the scenario's release height \
+             (the bound allows at most {allowed})"
+        ),
+    }
+}
+
+/// The bound of candidate `e` with its unit, or why there is none.
+pub fn bound_words(e: &Evaluated, r: &RobustResult) -> String {
+    if e.bound.is_finite() {
+        format!("{} {}", fmt_num(e.bound), r.unit)
+    } else {
+        format!("none — {}", no_bound_words(e, r))
     }
 }
 
@@ -233,7 +271,7 @@ fn finding(r: &RobustResult) -> String {
         .map(|x| format!("{} = {:.4} {}", x.path, x.optimum, x.unit))
         .collect();
     let mut s = format!(
-        "Robust optimum ({}): {}; on {} fresh samples its {}-quantile bound is {} {u} (start design {} {u})",
+        "Robust optimum ({}): {}; on {} fresh samples its {}-quantile bound is {} (start design {})",
         match r.objective {
             RobustObjective::MinAltitude => "minimum firing height",
             RobustObjective::OpeningLoad => "largest peak opening load",
@@ -242,9 +280,8 @@ fn finding(r: &RobustResult) -> String {
         design.join(", "),
         v.samples,
         r.probability,
-        fmt_num(v.optimum.bound),
-        fmt_num(v.start.bound),
-        u = r.unit,
+        bound_words(&v.optimum, r),
+        bound_words(&v.start, r),
     );
     if let (Some(k), Some((lo, hi))) = (v.broken, v.wilson) {
         s.push_str(&format!(
@@ -286,41 +323,29 @@ fn table(name: &str, r: &RobustResult) -> Table {
             x.unit.into(),
         ]);
     }
-    let rows: [(&str, Cell, &str); 8] = [
-        ("optimum: q-quantile estimate", shown(v.optimum.estimate), r.unit),
-        (
-            "optimum: upper confidence bound H_(r)",
-            shown(v.optimum.bound),
-            r.unit,
-        ),
-        ("rank r", v.optimum.rank.into(), ""),
-        (
-            "start design: upper confidence bound",
-            shown(v.start.bound),
-            r.unit,
-        ),
+    let rows: [(&str, (Cell, &str)); 8] = [
+        ("optimum: q-quantile estimate", shown(v.optimum.estimate, r)),
+        ("optimum: upper confidence bound H_(r)", shown(v.optimum.bound, r)),
+        ("rank r", (v.optimum.rank.into(), "")),
+        ("start design: upper confidence bound", shown(v.start.bound, r)),
         (
             "fresh samples breaking a limit at the bound",
-            v.broken.map_or(Cell::Empty, Cell::from),
-            "",
+            (v.broken.map_or(Cell::Empty, Cell::from), ""),
         ),
         (
             "Wilson interval low",
-            v.wilson.map_or(Cell::Empty, |w| w.0.into()),
-            "",
+            (v.wilson.map_or(Cell::Empty, |w| w.0.into()), ""),
         ),
         (
             "Wilson interval high",
-            v.wilson.map_or(Cell::Empty, |w| w.1.into()),
-            "",
+            (v.wilson.map_or(Cell::Empty, |w| w.1.into()), ""),
         ),
         (
             "optimum: nominal minimum firing height",
-            v.nominal_min_height.map_or(Cell::Empty, Cell::from),
-            "m",
+            (v.nominal_min_height.map_or(Cell::Empty, Cell::from), "m"),
         ),
     ];
-    for (q, c, u) in rows {
+    for (q, (c, u)) in rows {
         t.rows.push(vec![q.into(), c, u.into()]);
     }
     for (stage, s) in [("search", &r.search), ("refinement", &r.refine)] {
