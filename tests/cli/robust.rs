@@ -6,8 +6,9 @@ use crate::common::*;
 const SIRAC: &str = "configs/sirac.json";
 const DISPERSIONS: &str = "tests/data/robust/dispersions.json";
 
-/// A small robust run of one variable (q = 0.9 at 90 %: 22 samples suffice for the bound).
-fn small(extra: &[&str]) -> Run {
+/// A small robust run (q = 0.9 at 90 %: 22 samples suffice for the bound) of `vary` under
+/// the drag chute's opening-load limit `load`, then `extra`.
+fn robust_run(vary: &str, load: &str, extra: &[&str]) -> Run {
     let mut args = vec![
         "design",
         SIRAC,
@@ -17,11 +18,11 @@ fn small(extra: &[&str]) -> Run {
         "--dispersions",
         DISPERSIONS,
         "--vary",
-        "sequence.timer1.trigger.time=6 s..12 s",
+        vary,
         "--max-impact-velocity",
         "7 m/s",
         "--max-opening-load",
-        "drag=60 kN",
+        load,
         "--probability",
         "0.9",
         "--confidence",
@@ -34,11 +35,16 @@ fn small(extra: &[&str]) -> Run {
         "2",
         "--max-iters",
         "6",
-        "--format",
-        "json",
     ];
     args.extend_from_slice(extra);
     paradyn(&args)
+}
+
+/// A small robust run of one variable, JSON out.
+fn small(extra: &[&str]) -> Run {
+    let mut args = vec!["--format", "json"];
+    args.extend_from_slice(extra);
+    robust_run("sequence.timer1.trigger.time=6 s..12 s", "drag=60 kN", &args)
 }
 
 #[test]
@@ -205,37 +211,11 @@ fn robust_impact_velocity_is_bounded_at_the_scenario_height() {
 /// The standard case with the drag canopy's area varied and a 45 kN drag limit: the
 /// scenario's own design (40.5 m²) has too many samples without a height for the bound.
 fn no_start_height(format: &str) -> Run {
-    paradyn(&[
-        "design",
-        SIRAC,
-        "--optimize",
-        "--minimize",
-        "min-altitude",
-        "--dispersions",
-        DISPERSIONS,
-        "--vary",
+    robust_run(
         "parachutes.drag.area=30 m2..80 m2",
-        "--max-impact-velocity",
-        "7 m/s",
-        "--max-opening-load",
         "drag=45 kN",
-        "--probability",
-        "0.9",
-        "--confidence",
-        "0.9",
-        "--samples",
-        "40",
-        "--search-samples",
-        "24",
-        "--starts",
-        "2",
-        "--max-iters",
-        "6",
-        "--altitude-range",
-        "50 m..1500 m",
-        "--format",
-        format,
-    ])
+        &["--altitude-range", "50 m..1500 m", "--format", format],
+    )
     .ok()
 }
 

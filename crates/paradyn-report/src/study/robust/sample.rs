@@ -476,14 +476,14 @@ mod tests {
         let dispersions =
             dispersions_from_value(&serde_json::from_str(DISPERSIONS).unwrap(), "dispersions", &base)
                 .unwrap();
-        let limits = Constraints {
-            max_impact_velocity: Some(7.0),
-            max_opening_load: vec![OpeningLoadLimit {
-                parachute: "drag".into(),
-                limit: 45_000.0,
-            }],
-            ..Constraints::default()
+        // The limits: 7 m/s at impact, 45 kN on the drag chute.
+        let mut limits = Constraints::default();
+        limits.max_impact_velocity = Some(7.0);
+        let drag = OpeningLoadLimit {
+            parachute: "drag".into(),
+            limit: 45_000.0,
         };
+        limits.max_opening_load.push(drag);
         let ratio = Variable::new(&base, "parachutes.drag.reefing.0.drag_area_ratio", 0.05, 0.6).unwrap();
         let disreef = Variable::new(&base, "parachutes.drag.reefing.0.disreef_after", 0.3, 4.0).unwrap();
         let spec = MonteCarloSpec {
