@@ -477,8 +477,10 @@ mod tests {
             dispersions_from_value(&serde_json::from_str(DISPERSIONS).unwrap(), "dispersions", &base)
                 .unwrap();
         // The limits: 7 m/s at impact, 45 kN on the drag chute.
-        let mut limits = Constraints::default();
-        limits.max_impact_velocity = Some(7.0);
+        let mut limits = Constraints {
+            max_impact_velocity: Some(7.0),
+            ..Constraints::default()
+        };
         let drag = OpeningLoadLimit {
             parachute: "drag".into(),
             limit: 45_000.0,
