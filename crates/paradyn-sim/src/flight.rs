@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::model::{Action, FillLaw, Model, Trigger, G};
 use crate::model::{Method, Parachute};
 use crate::ode::{self, Dopri5, Interpolant, Rhs, Settings, Stepper};
+use crate::rosenbrock::StiffSwitch;
 use crate::summary::*;
 use crate::wind::{TrackWind, Wind};
 
@@ -1171,6 +1172,14 @@ impl<'a, const N: usize> Sim<'a, N> {
                 self.hover(cfg, &env, t_next, &aux)
             } else {
                 match m.solver.method {
+                    // Issue 12 item 2, the stiffness hook: the last piece (fully open, nothing
+                    // scheduled before the time limit), when it lasts long, runs DP5 watched for
+                    // stiffness, and goes on with the stiffly stable Rosenbrock method once
+                    // DP5's steps are limited by stability (`crate::rosenbrock`). Every other
+                    // piece is DP5 alone.
+                    Method::Dopri5 if t_next >= m.solver.max_time && long_descent(&self.y) => {
+                        self.integrate_piece::<StiffSwitch<N>>(cfg, &env, settings, t_next, &mut aux)?
+                    }
                     Method::Dopri5 => {
                         self.integrate_piece::<Dopri5<N>>(cfg, &env, settings, t_next, &mut aux)?
                     }
@@ -2114,6 +2123,12 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
         rhs(cfg, env, tr, &yr, &mut dy, aux);
     }
     Ok((tr, yr))
+}
+
+/// Whether a piece starting at `y` lasts at least [`crate::rosenbrock::LONG_PIECE`] before the
+/// ground: the height over the descent rate, a lower bound while the descent slows (fully open).
+fn long_descent<const N: usize>(y: &[f64; N]) -> bool {
+    y[1] >= crate::rosenbrock::LONG_PIECE * y[3].abs()
 }
 
 /// The air speed a canopy needs to start filling (m/s). Below it the time law's
