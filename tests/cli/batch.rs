@@ -425,7 +425,25 @@ fn a_second_run_into_a_locked_out_exits_2_naming_the_pid_and_sigterm_cleans_up()
         );
     }
     assert!(first.try_wait().unwrap().is_none(), "the first run goes on");
-    assert_eq!(tree(&out), before, "the second runs touched nothing");
+    // The first run goes on writing while the second ones run: its Monte Carlo appends to
+    // the staged samples table and adds checkpoint chunks (each written once, atomically).
+    // Everything else is unchanged, and so is every chunk that existed before.
+    let after = tree(&out);
+    let in_progress = |p: &str| p.contains(".tmp-") || p.contains(".partial-") || p.contains(".chunks");
+    let settled = |t: &[(String, Vec<u8>)]| -> Vec<(String, Vec<u8>)> {
+        t.iter().filter(|(p, _)| !in_progress(p)).cloned().collect()
+    };
+    assert_eq!(
+        settled(&after),
+        settled(&before),
+        "the second runs touched nothing"
+    );
+    for chunk in before
+        .iter()
+        .filter(|(p, _)| p.contains(".chunks/") && !p.contains(".tmp-"))
+    {
+        assert!(after.contains(chunk), "checkpoint {} changed", chunk.0);
+    }
     // The Monte Carlo streams its samples table into a staged file beside the stored studies.
     let staged_table = |out: &Path| {
         staging_files(out)
