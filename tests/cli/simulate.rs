@@ -471,6 +471,9 @@ fn reference_cases_agree_with_the_independent_implementation() {
         "tools/reference",
         "tools/reference/random",
         "tools/reference/model2",
+        // The twenty random drops from 2500–6000 m (high/make_cases.py): their long fully open
+        // descents end on the ROS34PW2 stepper, checked here at the same tolerances.
+        "tools/reference/high",
     ] {
         let mut cases: Vec<_> = std::fs::read_dir(root().join(dir).join("cases"))
             .unwrap()
