@@ -254,6 +254,14 @@ pub fn build(batch: &Batch, results: &[StudyResult]) -> Verdict {
         match r.kind.as_str() {
             "min-altitude" if min.nominal_source.is_none() => min_altitude_study(r, &mut min, &mut acc),
             "monte-carlo" => monte_carlo_study(batch, r, &mut min, &mut acc),
+            // A redesign under the dispersions answers the board's next question (which design
+            // would meet the probability): its finding goes on the first page as a note.
+            "robust-optimize" => {
+                if let Some(f) = r.findings.first() {
+                    acc.notes
+                        .push(format!("Redesign under the dispersions (study {}): {f}", r.name));
+                }
+            }
             _ => {}
         }
     }

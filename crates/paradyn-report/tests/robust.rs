@@ -144,6 +144,11 @@ fn a_robust_optimize_study_runs_in_a_batch_and_rejects_unknown_fields() {
         "{:?}",
         r.findings
     );
+    // The verdict's first page carries the redesign's finding as a note.
+    let v = paradyn_report::verdict::build(&b, std::slice::from_ref(r));
+    let note = format!("Redesign under the dispersions (study robust): {}", r.findings[0]);
+    assert!(v.notes.contains(&note), "{:?}", v.notes);
+    assert!(v.to_markdown().contains(&format!("- {note}")));
 
     let bad = study.replace("\"seed\": 5", "\"seed\": 5, \"sede\": 1");
     let e = batch_with(&bad).unwrap_err().to_string();
