@@ -268,7 +268,15 @@ fn finding(r: &RobustResult) -> String {
     let design: Vec<String> = r
         .variables
         .iter()
-        .map(|x| format!("{} = {:.4} {}", x.path, x.optimum, x.unit))
+        .map(|x| {
+            format!(
+                "{} = {:.4}{}{}",
+                x.path,
+                x.optimum,
+                if x.unit.is_empty() { "" } else { " " },
+                x.unit
+            )
+        })
         .collect();
     let mut s = format!(
         "Robust optimum ({}): {}; on {} fresh samples its {}-quantile bound is {} (start design {})",
