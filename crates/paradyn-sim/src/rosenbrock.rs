@@ -604,6 +604,18 @@ impl<const N: usize> StiffSwitch<N> {
     }
 }
 
+impl<const N: usize> StiffSwitch<N> {
+    /// Dormand–Prince 5(4) watched for stiffness, from a started (or resumed) DP5.
+    fn explicit(dp: Dopri5<N>) -> Self {
+        Self {
+            phase: Phase::Explicit(dp),
+            recent: [0.0; 8],
+            next_test: 0,
+            test_evals: 0,
+        }
+    }
+}
+
 impl<const N: usize> Stepper<N> for StiffSwitch<N> {
     type Dense = SwitchDense<N>;
     /// Starts Dormand–Prince 5(4) exactly as [`Dopri5`]'s [`Stepper::start`].
@@ -614,12 +626,9 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
         f0: [f64; N],
         rhs: &mut R,
     ) -> Result<Self, OdeError> {
-        Ok(Self {
-            phase: Phase::Explicit(<Dopri5<N> as Stepper<N>>::start(settings, t, y, f0, rhs)?),
-            recent: [0.0; 8],
-            next_test: 0,
-            test_evals: 0,
-        })
+        Ok(Self::explicit(<Dopri5<N> as Stepper<N>>::start(
+            settings, t, y, f0, rhs,
+        )?))
     }
     /// Resumes Dormand–Prince 5(4) with the carried step, as [`Dopri5`]'s [`Stepper::resume`].
     fn resume<R: Rhs<N>>(
@@ -630,12 +639,9 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
         h: f64,
         rhs: &mut R,
     ) -> Result<Self, OdeError> {
-        Ok(Self {
-            phase: Phase::Explicit(<Dopri5<N> as Stepper<N>>::resume(settings, t, y, f0, h, rhs)?),
-            recent: [0.0; 8],
-            next_test: 0,
-            test_evals: 0,
-        })
+        Ok(Self::explicit(<Dopri5<N> as Stepper<N>>::resume(
+            settings, t, y, f0, h, rhs,
+        )?))
     }
     fn step<R: Rhs<N>>(&mut self, t_end: f64, rhs: &mut R) -> Result<Self::Dense, OdeError> {
         self.maybe_switch(rhs)?;
