@@ -474,6 +474,11 @@ fn reference_cases_agree_with_the_independent_implementation() {
         // The twenty random drops from 2500–6000 m (high/make_cases.py): their long fully open
         // descents end on the ROS34PW2 stepper, checked here at the same tolerances.
         "tools/reference/high",
+        // Five drops of the random model-2 sweep (sweep/sweep.py, seed 1225: clusters, reefing,
+        // the distance law, veering winds) that failed these tolerances before a fill with a
+        // fractional exponent B got its graded start (`flight::Grading`): a disreefed stage's
+        // peak load was 6.3e-5 from the reference.
+        "tools/reference/sweep",
     ] {
         let mut cases: Vec<_> = std::fs::read_dir(root().join(dir).join("cases"))
             .unwrap()

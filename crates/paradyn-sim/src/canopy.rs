@@ -146,6 +146,8 @@ pub(crate) struct StageRecord {
     pub ratio: f64,
     /// `t_k` (s).
     pub start_time: f64,
+    /// `f_k`, the open fraction it starts from.
+    pub start_fraction: f64,
     /// `V_k`, the air speed at `t_k` (m/s).
     pub start_speed: f64,
     /// Time from the stage's start to its full, if it got full.
@@ -253,6 +255,7 @@ impl Canopy {
         self.record.stages.push(StageRecord {
             ratio: fill.ratio,
             start_time: t,
+            start_fraction: f,
             start_speed: va,
             fill_time: None,
             full_time: None,

@@ -15,7 +15,7 @@ use crate::model::{Method, Parachute};
 use crate::ode::{self, Dopri5, Interpolant, Rhs, Settings, Stepper};
 use crate::rosenbrock::StiffSwitch;
 use crate::summary::*;
-use crate::wind::{TrackWind, Wind};
+use crate::wind::{Band, TrackWind};
 
 /// The state of a planar flight (model 1: no crossrange wind, time law): `[x, h, vx, vh]`.
 const PLANAR: usize = 4;
@@ -171,10 +171,9 @@ struct Aux {
 
 struct Env<'a> {
     atm: &'a Atmosphere,
-    /// The model-1 profile (planar flights).
-    wind: &'a Wind,
-    /// The profile in the track frame (3-D flights).
-    track: &'a TrackWind,
+    /// The wind's height band the piece runs in ([`Band`]): the model-1 profile for a planar
+    /// flight (its `w_y` unused), the track-frame profile for a 3-D one.
+    band: Band,
     calm: bool,
 }
 
@@ -185,10 +184,10 @@ fn wind_at<const N: usize>(env: &Env, h: f64) -> ([f64; 2], [f64; 2]) {
     if env.calm {
         ([0.0; 2], [0.0; 2])
     } else if N == PLANAR {
-        let (w, s) = env.wind.at(h);
-        ([w, 0.0], [s, 0.0])
+        let (w, s) = env.band.at(h);
+        ([w[0], 0.0], [s[0], 0.0])
     } else {
-        env.track.at(h)
+        env.band.at(h)
     }
 }
 
@@ -693,11 +692,17 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
     }
 
+    /// The environment of a piece starting at the current state: the wind band it runs in
+    /// is the one the store moves into from its height ([`Band`]).
     fn env(&self) -> Env<'a> {
+        let (h, vh) = (self.y[1], self.y[3]);
         Env {
             atm: &self.m.atmosphere,
-            wind: &self.m.wind,
-            track: self.track,
+            band: if N == PLANAR {
+                self.m.wind.band(h, vh)
+            } else {
+                self.track.band(h, vh)
+            },
             calm: self.m.wind.is_calm(),
         }
     }
@@ -1365,6 +1370,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         let mut b = std::mem::take(&mut self.buf);
         self.prepare_buffers(cfg, aux, &mut b);
         let mut track = self.start_tracking(cfg, env, t_next, aux, &mut b.scratch);
+        let grading = self.graded_start(settings.rtol);
         loop {
             if self.stats.steps + ode.work().steps >= m.solver.max_steps {
                 return Err(Error::StepLimit {
@@ -1373,7 +1379,8 @@ impl<'a, const N: usize> Sim<'a, N> {
                 });
             }
             let (t_old, y_old, f_old) = ode.point();
-            let mut dense = step_within_atmosphere(&mut ode, t_next, cfg, env, aux)?;
+            let t_step = grading.map_or(t_next, |g| g.step_end(t_old).min(t_next));
+            let mut dense = step_within_atmosphere(&mut ode, t_step, cfg, env, aux)?;
             // aux is filled below at the point where this step ends (step end or root).
             let (t_new, y_new, _) = ode.point();
             let root = self.earliest_root(
@@ -1428,6 +1435,31 @@ impl<'a, const N: usize> Sim<'a, N> {
                 return Ok((t_end, y_end, why));
             }
         }
+    }
+
+    /// The graded start of the fills in progress whose exponent `B` is not an integer, if
+    /// any (see [`Grading`]): from the latest such stage start, its first step
+    /// `t_f·rtol^(1/B)` (the smallest over those stages).
+    fn graded_start(&self, rtol: f64) -> Option<Grading> {
+        let mut g: Option<Grading> = None;
+        for c in &self.chutes {
+            let Phase::Filling(f) = &c.phase else { continue };
+            if f.b_int.is_some() {
+                continue;
+            }
+            let first = f.fill_time * rtol.powf(1.0 / f.constants.b);
+            g = Some(match g {
+                None => Grading {
+                    start: f.start_time,
+                    first,
+                },
+                Some(o) => Grading {
+                    start: o.start.max(f.start_time),
+                    first: o.first.min(first),
+                },
+            });
+        }
+        g
     }
 
     /// The integrator for a piece from the current point, whose `f(t, y)` is the caller's
@@ -1947,14 +1979,32 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
         }
         for (c, p) in self.chutes.iter().zip(&m.parachutes) {
-            let started = c.record.fill_start.is_some();
-            if jerk_unbounded(started, p.filling.a, p.filling.b, m.added_mass_rate_term) {
-                notes.push(format!(
-                    "peak_jerk: the jerk is unbounded at the start of filling of {} (B = {} < 4/3 \
-                     with the added-mass rate term: d(ṁ_a·Va)/dt grows like τ^(3B/2 − 2)); \
-                     peak_jerk is the largest value found, not a supremum",
-                    p.name, p.filling.b
-                ));
+            for (k, st) in c.record.stages.iter().enumerate() {
+                let f = p.stage_filling(k);
+                if !stage_jerk_unbounded(st.start_fraction, f.a, f.b, m.added_mass_rate_term) {
+                    continue;
+                }
+                let stage = if p.stage_count() > 1 {
+                    format!(" (stage {k})")
+                } else {
+                    String::new()
+                };
+                notes.push(if st.start_fraction == 0.0 {
+                    format!(
+                        "peak_jerk: the jerk is unbounded at the start of filling of {}{stage} \
+                         (B = {} < 4/3 with the added-mass rate term: d(ṁ_a·Va)/dt grows like \
+                         τ^(3B/2 − 2)); peak_jerk is the largest value found, not a supremum",
+                        p.name, f.b
+                    )
+                } else {
+                    format!(
+                        "peak_jerk: the jerk is unbounded at the start of stage {k} of {} \
+                         (B = {} < 2 from an open fraction {:.4} with the added-mass rate term: \
+                         d(ṁ_a·Va)/dt grows like τ^(B − 2)); peak_jerk is the largest value found, \
+                         not a supremum",
+                        p.name, f.b, st.start_fraction
+                    )
+                });
             }
         }
         for (c, p) in self.chutes.iter().zip(&m.parachutes) {
@@ -2102,6 +2152,35 @@ fn step_within_atmosphere<S: Stepper<N>, const N: usize>(
     }
 }
 
+/// The graded start of a fill with a fractional exponent `B`.
+///
+/// The right-hand side holds `dS*/dτ = A·B·τ^(B−1) + …`, which for a fractional `B` is not
+/// smooth at the stage's start `τ = 0` (for `1 < B < 2` its derivative is unbounded there).
+/// An embedded Runge–Kutta pair's error estimate assumes a smooth right-hand side: on a step
+/// from `τ = 0` both of its solutions carry an error of order `h^B`, and their difference
+/// can understate it by orders of magnitude (a random sweep found a disreefed stage with
+/// `B = 1.41` whose peak load came out 6e-5 from the reference at rtol 1e-6, where the
+/// estimate had accepted the step). The remedy is the classical graded mesh: the first step
+/// is `t_f·rtol^(1/B)`, so that its `h^B` error is of the order of the tolerance, and every
+/// later step is at most the time since the stage started, so that the singular point lies
+/// at least one step length behind each step and the estimate sees a smooth function
+/// again (the error and its estimate then scale alike). The steps may double while the
+/// controller allows; integer exponents (the paper's 2 and 3) are smooth and not graded.
+#[derive(Debug, Clone, Copy)]
+struct Grading {
+    /// The latest start `t_k` of a graded stage (s).
+    start: f64,
+    /// The first step (s).
+    first: f64,
+}
+
+impl Grading {
+    /// Where a step from `t` may end at the latest.
+    fn step_end(&self, t: f64) -> f64 {
+        t + (t - self.start).max(self.first)
+    }
+}
+
 /// Land on a root found in the step from `start = (t_old, y_old, f_old)`: redo the step from
 /// its start to the root with the error-controlled 5th-order formula (the interpolant, 4th
 /// order, locates the root; the step gives the state there — restarting from the interpolant
@@ -2197,7 +2276,21 @@ fn stall_speed(atol: f64) -> f64 {
 /// and the rate term is on: `ṁ_a ∝ (CdS)^{1/2}·d(CdS)/dt ∝ τ^{3B/2 − 1}`, whose derivative
 /// `∝ τ^{3B/2 − 2}` is unbounded as `τ → 0+`.
 pub fn jerk_unbounded(fill_started: bool, a: f64, b: f64, rate_term: bool) -> bool {
-    fill_started && rate_term && a > 0.0 && (1.0..4.0 / 3.0).contains(&b)
+    fill_started && stage_jerk_unbounded(0.0, a, b, rate_term)
+}
+
+/// [`jerk_unbounded`] for one stage that started from the open fraction `f_k`: from `f_k = 0`
+/// the same `1 ≤ B < 4/3`; from `f_k > 0` (a disreefed stage) `(CdS)^{1/2}` no longer vanishes
+/// at `τ = 0`, so `ṁ_a ∝ d(CdS)/dt ∝ τ^{B − 1}` and its derivative `∝ τ^{B − 2}` is unbounded
+/// for `1 < B < 2` (a random sweep found the note missing there, and a finite sample of the
+/// unbounded jerk reported as its supremum).
+pub fn stage_jerk_unbounded(start_fraction: f64, a: f64, b: f64, rate_term: bool) -> bool {
+    let rough = if start_fraction == 0.0 {
+        (1.0..4.0 / 3.0).contains(&b)
+    } else {
+        b > 1.0 && b < 2.0
+    };
+    rate_term && a > 0.0 && rough
 }
 
 /// `b` is a local maximum of the samples `a, b, c` (`−∞` stands for "no neighbour").

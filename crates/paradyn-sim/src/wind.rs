@@ -104,6 +104,22 @@ impl Wind {
         }
     }
 
+    /// The band ([`Band`]) a piece starting at height `h` with vertical speed `vh` runs in,
+    /// as `(w_x, 0)` (model 1's profile toward +x).
+    pub fn band(&self, h: f64, vh: f64) -> Band {
+        let p = &self.points;
+        let row = |i: usize| (p[i].0, [p[i].1, 0.0]);
+        match p.len() {
+            0 => Band::constant([0.0; 2], self.scale),
+            1 => Band::constant([p[0].1, 0.0], self.scale),
+            n => match band_index(p, |q| q.0, h, vh) {
+                0 => Band::constant(row(0).1, self.scale),
+                j if j >= n => Band::constant(row(n - 1).1, self.scale),
+                j => Band::segment(row(j - 1), row(j), self.scale),
+            },
+        }
+    }
+
     /// Heights where `dw/dh` jumps (the table points), for the integrator's breakpoints.
     pub fn knots(&self) -> Vec<f64> {
         if self.points.len() < 2 {
@@ -196,6 +212,80 @@ impl Wind {
     }
 }
 
+/// Heights within this distance of a table row (m) count as at the row: the flight's knot
+/// tolerance (a knot crossing is landed on within 1 nm).
+pub const AT_ROW: f64 = 1e-6;
+
+/// One height band of a profile, frozen for a piece of the flight between two knot
+/// crossings: `w(h) = scale·(w0 + slope·(h − h0))`, the same arithmetic as [`Wind::at`] and
+/// [`TrackWind::at`] inside the band, continued linearly beyond its ends (where only trial
+/// stages and root brackets reach). Evaluating one formula per piece keeps the right-hand
+/// side smooth in it; with a lookup by height, a piece that starts on a row (a knot crossing
+/// is landed on within 1 nm, on either side) could evaluate its first derivative with the
+/// band it is leaving, an `O(h)` error its step's error estimate does not see.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Band {
+    h0: f64,
+    w0: [f64; 2],
+    slope: [f64; 2],
+    scale: f64,
+    /// `scale·slope`: the `dw/dh` returned.
+    dwdh: [f64; 2],
+}
+
+impl Band {
+    fn constant(w: [f64; 2], scale: f64) -> Self {
+        Self {
+            h0: 0.0,
+            w0: w,
+            slope: [0.0; 2],
+            scale,
+            dwdh: [0.0; 2],
+        }
+    }
+
+    fn segment((h0, w0): (f64, [f64; 2]), (h1, w1): (f64, [f64; 2]), scale: f64) -> Self {
+        let slope = [(w1[0] - w0[0]) / (h1 - h0), (w1[1] - w0[1]) / (h1 - h0)];
+        Self {
+            h0,
+            w0,
+            slope,
+            scale,
+            dwdh: [scale * slope[0], scale * slope[1]],
+        }
+    }
+
+    /// `(w_x, w_y)` and their height derivatives at `h`.
+    #[inline(always)]
+    pub fn at(&self, h: f64) -> ([f64; 2], [f64; 2]) {
+        let d = h - self.h0;
+        (
+            [
+                self.scale * (self.w0[0] + self.slope[0] * d),
+                self.scale * (self.w0[1] + self.slope[1] * d),
+            ],
+            self.dwdh,
+        )
+    }
+}
+
+/// The band of a table with row heights `height(row)` in which a piece starting at height
+/// `h` with vertical speed `vh` runs: `j` rows at or below `h` give band `j` (between rows
+/// `j − 1` and `j`; 0 below the first row, `n` above the last), except that at a row (within
+/// [`AT_ROW`]) the band on the side the store moves to is taken. Below the ground, the
+/// band at the ground.
+fn band_index<T>(rows: &[T], height: impl Fn(&T) -> f64, h: f64, vh: f64) -> usize {
+    let h = h.max(0.0);
+    let n = rows.len();
+    let mut j = rows.partition_point(|r| height(r) <= h);
+    if j >= 1 && h - height(&rows[j - 1]) < AT_ROW && vh < 0.0 {
+        j -= 1;
+    } else if j < n && height(&rows[j]) - h < AT_ROW && vh > 0.0 {
+        j += 1;
+    }
+    j
+}
+
 /// The wind in the track frame, `w(h) = (w_x, w_y)`: linear between rows, constant beyond.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackWind {
@@ -204,6 +294,20 @@ pub struct TrackWind {
 }
 
 impl TrackWind {
+    /// The band ([`Band`]) a piece starting at height `h` with vertical speed `vh` runs in.
+    pub fn band(&self, h: f64, vh: f64) -> Band {
+        let p = &self.rows;
+        match p.len() {
+            0 => Band::constant([0.0; 2], 1.0),
+            1 => Band::constant(p[0].1, 1.0),
+            n => match band_index(p, |q| q.0, h, vh) {
+                0 => Band::constant(p[0].1, 1.0),
+                j if j >= n => Band::constant(p[n - 1].1, 1.0),
+                j => Band::segment(p[j - 1], p[j], 1.0),
+            },
+        }
+    }
+
     /// `(w_x, w_y)` and `(dw_x/dh, dw_y/dh)` at `h`; below the ground continued with the
     /// value and slope at the ground, as [`Wind::at`] does.
     #[inline]
