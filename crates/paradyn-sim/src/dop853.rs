@@ -35,7 +35,7 @@
 // Index loops over the state components read like the tableau they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{DenseOutput, Rk, StepControl, Tableau};
+use crate::ode::{scale_max, DenseOutput, Rk, StepControl, Tableau};
 pub use crate::ode::{OdeError, Settings, Stats};
 
 /// Number of stages of the 8th-order formula.
@@ -300,15 +300,17 @@ impl<const N: usize> Tableau<N> for DormandPrince853 {
         let (mut bk, mut e5) = ([0.0; N], [0.0; N]);
         crate::ode::weighted(1.0, &A[STAGES][..STAGES], k, &mut bk);
         crate::ode::weighted(1.0, &ER, k, &mut e5);
-        let mut err5 = 0.0;
-        let mut err3 = 0.0;
+        // The scaled squares component by component (vectorised), then summed in order.
+        let (mut q3, mut q5) = ([0.0; N], [0.0; N]);
         for i in 0..N {
-            let sk = atol + rtol * y[i].abs().max(y_new[i].abs());
-            let (bk, e5) = (bk[i], e5[i]);
-            let e3 = bk - BHH1 * k[0][i] - BHH2 * k[8][i] - BHH3 * k[11][i];
-            err3 += (e3 / sk) * (e3 / sk);
-            err5 += (e5 / sk) * (e5 / sk);
+            let sk = atol + rtol * scale_max(y[i].abs(), y_new[i].abs());
+            let e3 = bk[i] - BHH1 * k[0][i] - BHH2 * k[8][i] - BHH3 * k[11][i];
+            let (r3, r5) = (e3 / sk, e5[i] / sk);
+            q3[i] = r3 * r3;
+            q5[i] = r5 * r5;
         }
+        let err3 = q3.iter().fold(0.0, |a, b| a + b);
+        let err5 = q5.iter().fold(0.0, |a, b| a + b);
         let mut deno = err5 + 0.01 * err3;
         if deno <= 0.0 {
             deno = 1.0;

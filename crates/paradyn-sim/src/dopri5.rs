@@ -9,7 +9,7 @@
 // Index loops over the state components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{DenseOutput, Rk, Settings, StepControl, Tableau};
+use crate::ode::{scale_max, DenseOutput, Rk, Settings, StepControl, Tableau};
 
 /// The Dormand–Prince 5(4) tableau (Dormand & Prince 1980; the coefficients of `dopri5`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -97,12 +97,14 @@ impl<const N: usize> Tableau<N> for DormandPrince54 {
         let Settings { rtol, atol, .. } = *settings;
         let mut he = [0.0; N];
         crate::ode::weighted(h, &E, k, &mut he);
-        let mut err = 0.0;
+        // The scaled squares component by component (vectorised), then summed in order.
+        let mut q = [0.0; N];
         for i in 0..N {
-            let e = he[i];
-            let sk = atol + rtol * y[i].abs().max(y_new[i].abs());
-            err += (e / sk) * (e / sk);
+            let sk = atol + rtol * scale_max(y[i].abs(), y_new[i].abs());
+            let r = he[i] / sk;
+            q[i] = r * r;
         }
+        let err = q.iter().fold(0.0, |a, b| a + b);
         (err / N as f64).sqrt()
     }
 }

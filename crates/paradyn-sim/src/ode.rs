@@ -270,8 +270,30 @@ pub(crate) fn weighted<const N: usize>(h: f64, w: &[f64], k: &[[f64; N]], out: &
     }
 }
 
+/// Whether every value is finite, without a branch per value: `v · 0` is `±0` for a finite
+/// `v` and NaN for an infinite or NaN one, and a sum of zeros is zero (the rows are summed
+/// component by component, which the compiler does two or four at a time).
+#[inline(always)]
 fn all_finite<const N: usize>(rows: &[[f64; N]]) -> bool {
-    rows.iter().flatten().all(|v| v.is_finite())
+    let mut z = [0.0; N];
+    for row in rows {
+        for i in 0..N {
+            z[i] += row[i] * 0.0;
+        }
+    }
+    z.iter().fold(0.0, |a, b| a + b) == 0.0
+}
+
+/// `max(a, b)` for the error scale `atol + rtol·max(|y|, |y_new|)`, as one `maxpd`: it differs
+/// from [`f64::max`] only when `b` is NaN (it returns NaN, `f64::max` returns `a`), and the
+/// drivers reject an attempt whose new state is not finite whatever its error norm.
+#[inline(always)]
+pub(crate) fn scale_max(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
 }
 
 impl<T: Tableau<N>, const N: usize> Rk<T, N> {
