@@ -35,7 +35,7 @@
 // Index loops over the state components read like the tableau they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{scale_max, DenseOutput, Rk, StepControl, Tableau};
+use crate::ode::{monopow, scale_max, DenseOutput, Rk, StepControl, Tableau};
 pub use crate::ode::{OdeError, Settings, Stats};
 
 /// Number of stages of the 8th-order formula.
@@ -323,6 +323,8 @@ impl<const N: usize> Tableau<N> for DormandPrince853 {
 /// `h_new = h / clamp(err^(1/8) / 0.9, 1/6, 1/0.333)`, at most `h` right after a rejection.
 /// (`dop853.f` divides by `facold^beta` too: with `beta = 0` that is a division by
 /// `powf(·, 0) = 1`, exact, so it is left out, with the `facold` it would need.)
+/// `err^(1/8)` is `crate::ode::monopow::powf` (no libm call; monotone, relative error
+/// below 1e-10; for an error below 2e-7 it is clamped to 1/6 either way).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Dop853Control;
 
@@ -342,7 +344,7 @@ impl StepControl for Dop853Control {
 
     #[inline]
     fn accepted(&mut self, h: f64, err: f64, after_reject: bool) -> f64 {
-        let fac = (err.powf(EXPO1) / SAFE).clamp(1.0 / FAC2, 1.0 / FAC1);
+        let fac = (monopow::powf(err, EXPO1) / SAFE).clamp(1.0 / FAC2, 1.0 / FAC1);
         let h_new = h / fac;
         if after_reject {
             h_new.min(h)
@@ -354,7 +356,7 @@ impl StepControl for Dop853Control {
     /// `h / min(1/fac1, err^expo1 / safe)`.
     #[inline]
     fn rejected(&self, h: f64, err: f64) -> f64 {
-        h / (err.powf(EXPO1) / SAFE).min(1.0 / FAC1)
+        h / (monopow::powf(err, EXPO1) / SAFE).min(1.0 / FAC1)
     }
 
     #[inline]

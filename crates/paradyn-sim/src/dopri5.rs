@@ -9,7 +9,7 @@
 // Index loops over the state components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{scale_max, DenseOutput, Rk, Settings, StepControl, Tableau};
+use crate::ode::{monopow, scale_max, DenseOutput, Rk, Settings, StepControl, Tableau};
 
 /// The Dormand–Prince 5(4) tableau (Dormand & Prince 1980; the coefficients of `dopri5`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -112,14 +112,14 @@ impl<const N: usize> Tableau<N> for DormandPrince54 {
 /// Hairer's PI control for `dopri5`: `h_new = h · clamp(0.9 / (err^0.17 · err_old^-0.04),
 /// 0.2, 10)`, at most `h` right after a rejection.
 ///
-/// The factor `err^EXPO / err_old^BETA` is computed as `exp(EXPO ln err − BETA ln err_old)`
-/// with `ln err_old` kept from the previous step: one `ln` and one `exp` per step, where two
-/// `powf` would be two of each (a `powf` is a `log` and an `exp`). It stays so: the two forms
-/// round differently, and a flight must take the same steps as before.
+/// The factor `err^EXPO / err_old^BETA` is computed as `2^(EXPO log2 err − BETA log2 err_old)`
+/// with `log2 err_old` kept from the previous step: one `log2` and one `exp2` per step, both
+/// `crate::ode::monopow`'s polynomials (no libm call; monotone in `err`, relative error of
+/// the factor below 1e-10; it saturates where the factor is clamped anyway).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PiControl {
-    /// `ln(max(err, 1e-4))` of the previous accepted step.
-    ln_err_old: f64,
+    /// `log2(max(err, 1e-4))` of the previous accepted step.
+    log2_err_old: f64,
 }
 
 const SAFETY: f64 = 0.9;
@@ -128,29 +128,31 @@ const FAC_MAX: f64 = 10.0;
 /// PI control (Hairer: 0.04 for dopri5).
 const BETA: f64 = 0.04;
 const EXPO: f64 = 0.2 - BETA * 0.75;
+/// `log2(1e-4)`, the floor of `log2 err_old`.
+const LOG2_ERR_OLD_MIN: f64 = -13.287712379549449;
 
 impl StepControl for PiControl {
     fn initial() -> Self {
         Self {
-            ln_err_old: 1e-4f64.ln(),
+            log2_err_old: LOG2_ERR_OLD_MIN,
         }
     }
 
     #[inline]
     fn accepted(&mut self, h: f64, err: f64, after_reject: bool) -> f64 {
-        let ln_err = err.max(1e-300).ln();
-        let fac = (EXPO * ln_err - BETA * self.ln_err_old).exp();
+        let log2_err = monopow::log2(err.max(1e-300));
+        let fac = monopow::exp2(EXPO * log2_err - BETA * self.log2_err_old);
         let mut fac = (SAFETY / fac.max(1e-12)).clamp(FAC_MIN, FAC_MAX);
         if after_reject {
             fac = fac.min(1.0);
         }
-        self.ln_err_old = ln_err.max(1e-4f64.ln());
+        self.log2_err_old = log2_err.max(LOG2_ERR_OLD_MIN);
         h * fac
     }
 
     #[inline]
     fn rejected(&self, h: f64, err: f64) -> f64 {
-        h * (SAFETY / err.powf(EXPO)).clamp(FAC_MIN, 1.0)
+        h * (SAFETY / monopow::powf(err, EXPO)).clamp(FAC_MIN, 1.0)
     }
 
     #[inline]

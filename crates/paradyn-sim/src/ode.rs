@@ -531,6 +531,91 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
     }
 }
 
+/// Powers for the step-size controllers without libm's `log`, `exp` or `pow`: `x^p` as
+/// `2^(p log2 x)`, each factor a short polynomial (about 60 instructions for both, where
+/// glibc's `log` and `exp` take about 100), deterministic (the same bits on every platform,
+/// where libm's results may differ), relative error below 1e-10 (tested) and monotone —
+/// non-decreasing — which is what a controller needs of it, exactness not.
+///
+/// Monotone by construction: every polynomial has positive coefficients and is evaluated by
+/// Horner's rule at a non-negative argument, so each rounded operation is non-decreasing in
+/// it (`log2`'s odd series by symmetry), and the truncated series fall short, by far more
+/// than rounding, at the ends of their ranges, so the pieces join without a step down
+/// (tested float by float across every joint).
+pub(crate) mod monopow {
+    /// `2 / (k ln 2)` for `k = 1, 3, …, 11`: `log2 m = (2/ln 2)·atanh t`, `t = (m−1)/(m+1)`.
+    const L: [f64; 6] = [
+        2.8853900817779268,
+        0.9617966939259756,
+        0.5770780163555853,
+        0.4121985831111324,
+        0.3205988979753252,
+        0.2623081892525388,
+    ];
+    /// `(ln 2)^k / k!` for `k = 0..=7`: the Taylor polynomial of `2^f`.
+    const E: [f64; 8] = [
+        1.0,
+        0.6931471805599453,
+        0.24022650695910072,
+        0.05550410866482158,
+        0.009618129107628477,
+        0.0013333558146428443,
+        0.0001540353039338161,
+        1.5252733804059841e-05,
+    ];
+    /// `2^(j/4)`, `j = 0..4`.
+    const QUARTERS: [f64; 4] = [
+        1.0,
+        1.189207115002721,
+        std::f64::consts::SQRT_2,
+        1.681792830507429,
+    ];
+    const MANTISSA: u64 = (1 << 52) - 1;
+    const ONE: u64 = 1023 << 52;
+    /// The largest `|y|` of [`exp2`].
+    const Y_MAX: f64 = 64.0;
+
+    /// `log2 x` for a positive normal `x`: `x = 2^e·m` with `m` in `(√½, √2]`, then the
+    /// `atanh` series to `t^11` (`|t| ≤ 0.1716`, truncation below 3e-11). Not for NaN; on
+    /// `[0, ∞]` outside the normal range it is still monotone and bounded (`[−1023, 1024]`).
+    #[inline(always)]
+    pub(crate) fn log2(x: f64) -> f64 {
+        let bits = x.to_bits();
+        let mut e = (bits >> 52) as i64 - 1023;
+        let mut m = f64::from_bits((bits & MANTISSA) | ONE);
+        if m > std::f64::consts::SQRT_2 {
+            m *= 0.5;
+            e += 1;
+        }
+        let t = (m - 1.0) / (m + 1.0);
+        let t2 = t * t;
+        let p = L[0] + t2 * (L[1] + t2 * (L[2] + t2 * (L[3] + t2 * (L[4] + t2 * L[5]))));
+        e as f64 + t * p
+    }
+
+    /// `2^y` for `|y| ≤ 64` (saturating at `2^±64` outside; not for NaN): `y = n/4 + f`
+    /// with `f` in `[0, 1/4)`, the Taylor polynomial of `2^f` to `f^7` (truncation below
+    /// 2e-11), times `2^(n/4)`.
+    #[inline(always)]
+    pub(crate) fn exp2(y: f64) -> f64 {
+        // u = 4y + 256 in [0, 512]: its integer part n is floor(4y) + 256, exactly, and
+        // u − n its fraction, exactly (Sterbenz).
+        let u = 4.0 * y.clamp(-Y_MAX, Y_MAX) + 4.0 * Y_MAX;
+        let n = u as i64;
+        let f = (u - n as f64) * 0.25;
+        let r = E[0] + f * (E[1] + f * (E[2] + f * (E[3] + f * (E[4] + f * (E[5] + f * (E[6] + f * E[7]))))));
+        let scale = f64::from_bits((((n >> 2) + 1023 - 64) as u64) << 52);
+        r * QUARTERS[(n & 3) as usize] * scale
+    }
+
+    /// `x^p` for a positive normal `x` and `p > 0` (saturating at `2^±64`), as
+    /// `2^(p log2 x)`.
+    #[inline(always)]
+    pub(crate) fn powf(x: f64, p: f64) -> f64 {
+        exp2(p * log2(x))
+    }
+}
+
 /// Hairer's starting-step heuristic (`hinit` of `dopri5`/`dop853`) for a method of order
 /// `order`: from `‖y‖`, `‖f‖` and one explicit-Euler probe of `‖y''‖`, the step with
 /// `h^order · max(‖f‖, ‖y''‖) = 0.01`, at most 100× the first guess and `h_max`. One probe,
@@ -730,6 +815,114 @@ pub(crate) mod tests {
     /// `max |y − (sin t, cos t)|` at the integrator's time.
     pub(crate) fn osc_error<T: Tableau<2>>(s: &Rk<T, 2>) -> f64 {
         (s.y[0] - s.t.sin()).abs().max((s.y[1] - s.t.cos()).abs())
+    }
+
+    /// The next float above `x` (`f64::next_up` is newer than the crate's MSRV).
+    fn next_up(x: f64) -> f64 {
+        if x == 0.0 {
+            f64::from_bits(1)
+        } else if x > 0.0 {
+            f64::from_bits(x.to_bits() + 1)
+        } else {
+            f64::from_bits(x.to_bits() - 1)
+        }
+    }
+
+    /// `2^k` exactly, subnormals included.
+    fn pow2(k: i32) -> f64 {
+        if k >= -1022 {
+            f64::from_bits(((k + 1023) as u64) << 52)
+        } else {
+            f64::from_bits(1 << (k + 1074))
+        }
+    }
+
+    /// The controllers' powers agree with libm to 1e-10 (relative) over their ranges, and
+    /// are exact where they must be (`log2 1 = 0`, `2^0 = 1`, `log2 2^k = k`).
+    #[test]
+    fn monopow_is_accurate() {
+        let mut worst: [f64; 3] = [0.0; 3];
+        // Log-spaced points over the normal range, and their neighbours.
+        for j in 0..=20_000 {
+            let x = 10f64.powf(-307.0 + 615.0 * f64::from(j) / 20_000.0);
+            for x in [x, next_up(x)] {
+                let (l, exact) = (monopow::log2(x), x.log2());
+                worst[0] = worst[0].max((l - exact).abs() / exact.abs().max(1.0));
+                // Within the saturation bounds 2^±64 for every exponent.
+                if x > 1e-90 && x < 1e90 {
+                    for p in [0.17, 0.2, 0.125] {
+                        let exact = x.powf(p);
+                        worst[2] = worst[2].max((monopow::powf(x, p) - exact).abs() / exact);
+                    }
+                }
+            }
+        }
+        for j in 0..=20_000 {
+            let y = -64.0 + 128.0 * f64::from(j) / 20_000.0 + 1e-3 * f64::from(j % 7);
+            let exact = y.min(64.0).exp2();
+            worst[1] = worst[1].max((monopow::exp2(y) - exact).abs() / exact);
+        }
+        assert!(worst.iter().all(|&w| w < 1e-10), "relative errors {worst:?}");
+        assert_eq!(monopow::log2(1.0), 0.0);
+        assert_eq!(monopow::exp2(0.0), 1.0);
+        for k in -1022..1024 {
+            assert_eq!(monopow::log2(pow2(k)), f64::from(k), "2^{k}");
+        }
+        for k in -64..=64 {
+            assert_eq!(monopow::exp2(f64::from(k)), pow2(k), "2^{k}");
+        }
+        assert_eq!(monopow::exp2(1e300), pow2(64));
+        assert_eq!(monopow::exp2(-1e300), pow2(-64));
+    }
+
+    /// `log2`, `exp2` and `x^p` never step down from one float to the next, checked float by
+    /// float across every place where their pieces join (`log2`: the binade ends and the
+    /// split at `√2`, down to 0 and up to ∞; `exp2`: every multiple of 1/4 and the
+    /// saturation at ±64) and on a grid over the whole range.
+    #[test]
+    fn monopow_is_monotone() {
+        fn run(mut x: f64, n: usize, f: impl Fn(f64) -> f64) {
+            let mut last = f(x);
+            for _ in 0..n {
+                x = next_up(x);
+                let v = f(x);
+                assert!(v >= last, "f({x:e}) = {v:e} < {last:e}");
+                last = v;
+            }
+        }
+        let pow = |x| monopow::powf(x, 0.17);
+        // 300 floats below a joint to 300 above.
+        let around = |x: f64| next_n(x, -300);
+        for k in -1022..1024 {
+            let b = pow2(k);
+            for start in [b, b * std::f64::consts::SQRT_2] {
+                run(around(start), 600, monopow::log2);
+                run(around(start), 600, pow);
+            }
+        }
+        run(0.0, 600, monopow::log2);
+        run(next_n(f64::INFINITY, -600), 600, monopow::log2);
+        for j in -256..=256 {
+            run(around(f64::from(j) / 4.0), 600, monopow::exp2);
+        }
+        let mut last = [f64::NEG_INFINITY; 3];
+        for j in 0..=200_000 {
+            let x = 10f64.powf(-300.0 + 600.0 * f64::from(j) / 200_000.0);
+            let y = -70.0 + 140.0 * f64::from(j) / 200_000.0;
+            let v = [monopow::log2(x), monopow::exp2(y), pow(x)];
+            for i in 0..3 {
+                assert!(v[i] >= last[i], "grid point {j}, function {i}");
+            }
+            last = v;
+        }
+    }
+
+    /// `n` floats up from `x` (down for `n < 0`).
+    fn next_n(mut x: f64, n: i32) -> f64 {
+        for _ in 0..n.unsigned_abs() {
+            x = if n > 0 { next_up(x) } else { -next_up(-x) };
+        }
+        x
     }
 
     /// Row sums of `A` equal the nodes, nothing on or above the diagonal, and the weights
