@@ -555,7 +555,7 @@ pub(crate) mod monopow {
     /// `(ln 2)^k / k!` for `k = 0..=7`: the Taylor polynomial of `2^f`.
     const E: [f64; 8] = [
         1.0,
-        0.6931471805599453,
+        std::f64::consts::LN_2,
         0.24022650695910072,
         0.05550410866482158,
         0.009618129107628477,
