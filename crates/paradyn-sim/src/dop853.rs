@@ -35,7 +35,7 @@
 // Index loops over the state components read like the tableau they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{DenseOutput, Rk, StepControl, Tableau};
+use crate::ode::{monopow, scale_max, DenseOutput, Rk, StepControl, Tableau};
 pub use crate::ode::{OdeError, Settings, Stats};
 
 /// Number of stages of the 8th-order formula.
@@ -300,15 +300,17 @@ impl<const N: usize> Tableau<N> for DormandPrince853 {
         let (mut bk, mut e5) = ([0.0; N], [0.0; N]);
         crate::ode::weighted(1.0, &A[STAGES][..STAGES], k, &mut bk);
         crate::ode::weighted(1.0, &ER, k, &mut e5);
-        let mut err5 = 0.0;
-        let mut err3 = 0.0;
+        // The scaled squares component by component (vectorised), then summed in order.
+        let (mut q3, mut q5) = ([0.0; N], [0.0; N]);
         for i in 0..N {
-            let sk = atol + rtol * y[i].abs().max(y_new[i].abs());
-            let (bk, e5) = (bk[i], e5[i]);
-            let e3 = bk - BHH1 * k[0][i] - BHH2 * k[8][i] - BHH3 * k[11][i];
-            err3 += (e3 / sk) * (e3 / sk);
-            err5 += (e5 / sk) * (e5 / sk);
+            let sk = atol + rtol * scale_max(y[i].abs(), y_new[i].abs());
+            let e3 = bk[i] - BHH1 * k[0][i] - BHH2 * k[8][i] - BHH3 * k[11][i];
+            let (r3, r5) = (e3 / sk, e5[i] / sk);
+            q3[i] = r3 * r3;
+            q5[i] = r5 * r5;
         }
+        let err3 = q3.iter().fold(0.0, |a, b| a + b);
+        let err5 = q5.iter().fold(0.0, |a, b| a + b);
         let mut deno = err5 + 0.01 * err3;
         if deno <= 0.0 {
             deno = 1.0;
@@ -321,6 +323,8 @@ impl<const N: usize> Tableau<N> for DormandPrince853 {
 /// `h_new = h / clamp(err^(1/8) / 0.9, 1/6, 1/0.333)`, at most `h` right after a rejection.
 /// (`dop853.f` divides by `facold^beta` too: with `beta = 0` that is a division by
 /// `powf(·, 0) = 1`, exact, so it is left out, with the `facold` it would need.)
+/// `err^(1/8)` is `crate::ode::monopow::powf` (no libm call; monotone, relative error
+/// below 1e-10; for an error below 2e-7 it is clamped to 1/6 either way).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Dop853Control;
 
@@ -340,7 +344,7 @@ impl StepControl for Dop853Control {
 
     #[inline]
     fn accepted(&mut self, h: f64, err: f64, after_reject: bool) -> f64 {
-        let fac = (err.powf(EXPO1) / SAFE).clamp(1.0 / FAC2, 1.0 / FAC1);
+        let fac = (monopow::powf(err, EXPO1) / SAFE).clamp(1.0 / FAC2, 1.0 / FAC1);
         let h_new = h / fac;
         if after_reject {
             h_new.min(h)
@@ -352,7 +356,7 @@ impl StepControl for Dop853Control {
     /// `h / min(1/fac1, err^expo1 / safe)`.
     #[inline]
     fn rejected(&self, h: f64, err: f64) -> f64 {
-        h / (err.powf(EXPO1) / SAFE).min(1.0 / FAC1)
+        h / (monopow::powf(err, EXPO1) / SAFE).min(1.0 / FAC1)
     }
 
     #[inline]
