@@ -83,6 +83,11 @@ impl Budget<'_> {
         self.used += more;
         Ok(())
     }
+
+    /// Whether `more` flights fit in the budget.
+    fn has_room(&self, more: usize) -> bool {
+        self.used + more <= self.limit
+    }
 }
 
 /// `n` evenly spaced values over `lo..hi`, ends included (the last exactly `hi`).
@@ -331,6 +336,12 @@ fn bisect_change(
 }
 
 /// Plain bisection of `a`–`b` to `tolerance`: the final ends, and whether it got there.
+///
+/// Each round flies the midpoint and, while the bracket needs at least two more halvings and
+/// the worst slack's secant says on which side of the midpoint the change lies, the midpoint
+/// of that half too (the two in parallel): the point the next halving flies when the secant is
+/// right, one flight more when it is wrong. Every point used is the one a one-at-a-time
+/// bisection flies, computed the same way, so the final bracket is its bracket to the last bit.
 fn bisect_plain(
     line: &Line<'_>,
     a: &Sample,
@@ -344,16 +355,34 @@ fn bisect_plain(
         if iters >= MAX_BISECTIONS {
             return Ok((l, u, false));
         }
-        budget.take(1)?;
-        let m = line.at(0.5 * (l.x + u.x))?;
-        iters += 1;
-        if m.eval.feasible == l.eval.feasible {
-            l = m;
-        } else {
-            u = m;
+        let m = 0.5 * (l.x + u.x);
+        let next =
+            next_midpoint(&l, &u, m, tolerance).filter(|_| iters + 2 <= MAX_BISECTIONS && budget.has_room(2));
+        let xs: Vec<(f64, Option<usize>)> = std::iter::once(m).chain(next).map(|x| (x, None)).collect();
+        budget.take(xs.len())?;
+        for p in line.many(&xs)? {
+            // The second point is used only where the first put the next midpoint.
+            if p.x != 0.5 * (l.x + u.x) || u.x - l.x <= tolerance {
+                continue;
+            }
+            iters += 1;
+            if p.eval.feasible == l.eval.feasible {
+                l = p;
+            } else {
+                u = p;
+            }
         }
     }
     Ok((l, u, true))
+}
+
+/// The midpoint of the half of `l`–`u` (split at `m`) that the zero of the worst relative
+/// slack's secant falls in, when that half is still wider than `tolerance` (so bisection
+/// flies it next) and both ends' slacks are finite and agree in sign with their feasibility.
+fn next_midpoint(l: &Sample, u: &Sample, m: f64, tolerance: f64) -> Option<f64> {
+    let root = secant_root((l.x, l), (u.x, u))?;
+    let (lo, hi) = if root < m { (l.x, m) } else { (m, u.x) };
+    (hi - lo > tolerance).then(|| 0.5 * (lo + hi))
 }
 
 /// The values the cold search's bisection ends on: `lo + k·δ`, `δ` the grid step halved until
@@ -386,9 +415,12 @@ impl Lattice {
 
 /// Bisection of `a`–`b` on the lattice of the cold bisection's final values, starting from
 /// the two of them at and just below `hint` (flown together): when the change has not moved
-/// past them, 2 flights; otherwise the narrowed bracket is halved on the same values. The
-/// final bracket is two neighbouring values, so where the feasibility changes once in `a`–`b`
-/// the answer is the cold search's, whatever the hint and whatever samples bracket it.
+/// past them, 2 flights; otherwise the narrowed bracket is closed on the same values, each
+/// probe at the predicted change ([`predicted_index`]: from the feasible side once two
+/// feasible values are known), a midpoint whenever the last three probes did not halve the
+/// bracket. The final bracket is two neighbouring values, so where the feasibility changes
+/// once in `a`–`b` the answer is the cold search's, whatever the hint, the probes and
+/// whatever samples bracket it.
 fn bisect_from_hint(
     line: &Line<'_>,
     (a, b): (&Sample, &Sample),
@@ -396,39 +428,37 @@ fn bisect_from_hint(
     tolerance: f64,
     budget: &mut Budget<'_>,
 ) -> Result<(Sample, Sample, bool)> {
-    let (mut lo, mut hi) = ((lattice.index(a.x), a.clone()), (lattice.index(b.x), b.clone()));
+    let mut ends = LatticeBracket {
+        lo: (lattice.index(a.x), a.clone()),
+        hi: (lattice.index(b.x), b.clone()),
+        feasible_before: None,
+    };
     let j = lattice.index(hint);
     let pair: Vec<u64> = [j.saturating_sub(1), j]
         .into_iter()
-        .filter(|&k| k > lo.0 && k < hi.0)
+        .filter(|&k| k > ends.lo.0 && k < ends.hi.0)
         .collect();
     budget.take(pair.len())?;
     let xs: Vec<(f64, Option<usize>)> = pair.iter().map(|&k| (lattice.at(k), None)).collect();
     for (m, &k) in line.many(&xs)?.into_iter().zip(&pair) {
-        if k > lo.0 && k < hi.0 {
-            if m.eval.feasible == lo.1.eval.feasible {
-                lo = (k, m);
-            } else {
-                hi = (k, m);
-            }
+        if k > ends.lo.0 && k < ends.hi.0 {
+            ends.narrow(k, m);
         }
     }
-    let mut halved = true;
-    while hi.0 > lo.0 + 1 {
-        let gap = hi.0 - lo.0;
-        let k = match secant_index((lo.0, &lo.1), (hi.0, &hi.1)).filter(|_| halved) {
+    let mut gaps: Vec<u64> = Vec::new();
+    while ends.hi.0 > ends.lo.0 + 1 {
+        let gap = ends.hi.0 - ends.lo.0;
+        let stalled = gaps.len() >= 3 && 2 * gap > gaps[gaps.len() - 3];
+        gaps.push(gap);
+        let k = match predicted_index(&ends).filter(|_| !stalled) {
             Some(k) => k,
-            None => lo.0 + gap / 2,
+            None => ends.lo.0 + gap / 2,
         };
         budget.take(1)?;
         let m = line.at(lattice.at(k))?;
-        if m.eval.feasible == lo.1.eval.feasible {
-            lo = (k, m);
-        } else {
-            hi = (k, m);
-        }
-        halved = 2 * (hi.0 - lo.0) <= gap;
+        ends.narrow(k, m);
     }
+    let LatticeBracket { lo, hi, .. } = ends;
     if hi.1.x - lo.1.x > tolerance {
         // Ends off the lattice (a resolution finer than the tolerance): finish plainly.
         return bisect_plain(line, &lo.1, &hi.1, tolerance, budget);
@@ -436,9 +466,56 @@ fn bisect_from_hint(
     Ok((lo.1, hi.1, true))
 }
 
+/// A bracket of lattice indices and their samples, with the feasible end the last probe on
+/// the feasible side replaced.
+struct LatticeBracket {
+    lo: (u64, Sample),
+    hi: (u64, Sample),
+    feasible_before: Option<(u64, Sample)>,
+}
+
+impl LatticeBracket {
+    /// Replace the end on `m`'s side of the change by `(k, m)`.
+    fn narrow(&mut self, k: u64, m: Sample) {
+        let end = if m.eval.feasible == self.lo.1.eval.feasible {
+            &mut self.lo
+        } else {
+            &mut self.hi
+        };
+        let old = std::mem::replace(end, (k, m));
+        if old.1.eval.feasible {
+            self.feasible_before = Some(old);
+        }
+    }
+}
+
+/// The next probe's lattice index, strictly inside the bracket: with two feasible values
+/// known (the feasible end and the one it replaced), the value just on the feasible side of
+/// the zero of their worst-slack secant (extrapolated from the feasible side, where the
+/// binding constraint's slack is smooth; across the change a slack can jump), when that zero
+/// lies inside; else [`secant_index`] of the two ends.
+fn predicted_index(b: &LatticeBracket) -> Option<u64> {
+    let (lo, hi) = (&b.lo, &b.hi);
+    let feasible_hi = hi.1.eval.feasible;
+    let end = if feasible_hi { hi } else { lo };
+    let from_feasible = b.feasible_before.as_ref().and_then(|(k, s)| {
+        let r = secant_root((end.0 as f64, &end.1), (*k as f64, s))?;
+        let k = if feasible_hi { r.ceil() } else { r.floor() };
+        (r > lo.0 as f64 && r < hi.0 as f64).then(|| (k as u64).clamp(lo.0 + 1, hi.0 - 1))
+    });
+    from_feasible.or_else(|| secant_index((lo.0, &lo.1), (hi.0, &hi.1)))
+}
+
 /// The lattice index strictly inside `lo`–`hi` nearest the zero of the worst relative slack's
 /// secant, when both ends' slacks are finite and agree in sign with their feasibility.
 fn secant_index((i, a): (u64, &Sample), (j, b): (u64, &Sample)) -> Option<u64> {
+    let k = secant_root((i as f64, a), (j as f64, b))?;
+    Some((k.round() as u64).clamp(i + 1, j - 1))
+}
+
+/// Where the secant of the worst relative slack through `(x_a, a)` and `(x_b, b)` is zero,
+/// when both slacks are finite, differ, and agree in sign with their feasibility.
+fn secant_root((xa, a): (f64, &Sample), (xb, b): (f64, &Sample)) -> Option<f64> {
     let agrees = |p: &Sample| {
         let f = p.eval.worst_slack;
         f.is_finite() && (f >= 0.0) == p.eval.feasible
@@ -447,8 +524,8 @@ fn secant_index((i, a): (u64, &Sample), (j, b): (u64, &Sample)) -> Option<u64> {
     if !(agrees(a) && agrees(b)) || fa == fb {
         return None;
     }
-    let k = i as f64 + (j - i) as f64 * fa / (fa - fb);
-    k.is_finite().then(|| (k.round() as u64).clamp(i + 1, j - 1))
+    let x = xa + (xb - xa) * fa / (fa - fb);
+    x.is_finite().then_some(x)
 }
 
 /// The answer of a search: its value, the sample there, the binding constraints, and
@@ -599,22 +676,25 @@ pub(crate) fn search(
     let lattice = Lattice::new(range, scan.points, tolerance);
     let hint = warm_in.and_then(|w| w.answer).zip(lattice);
     let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut budget)?;
-    let (crossings, answer) =
-        crossings_and_answer(line, &samples, tolerance, extreme, full_report, hint, &mut budget)?;
+    let scenario_value = line.ev.value(line.label, line.param)?;
+    let bisect = |budget: &mut Budget<'_>| {
+        crossings_and_answer(line, &samples, tolerance, extreme, full_report, hint, budget)
+    };
+    // The flight at the scenario's own value (full report) runs beside the bisections, which
+    // leave a thread free whenever a round flies one point.
+    let ((crossings, answer), at_scenario) = if full_report {
+        let (bisected, at) = rayon::join(|| bisect(&mut budget), || line.at(scenario_value));
+        (bisected?, Some(at?.eval))
+    } else {
+        (bisect(&mut budget)?, None)
+    };
     if let Some(w) = warm {
         *w = WarmStart {
             seeds: seeds(&samples, scan.resolution),
             answer: answer.value,
         };
     }
-    let scenario_value = line.ev.value(line.label, line.param)?;
-    let mut flights = budget.used;
-    let at_scenario = if full_report {
-        flights += 1;
-        Some(line.at(scenario_value)?.eval)
-    } else {
-        None
-    };
+    let flights = budget.used + usize::from(full_report);
     let margin = answer.value.map(|v| match extreme {
         Extreme::Lowest => scenario_value - v,
         Extreme::Highest => v - scenario_value,
