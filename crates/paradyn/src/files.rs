@@ -4,11 +4,12 @@
 //! - Every temporary path of a run (an output directory's staging directory
 //!   `.NAME.partial-PID`, a file's `.NAME.tmp-PID-N`) is a [`Staged`] guard: registered in one
 //!   process-wide list while it exists, removed when the guard is dropped (errors, a full disk)
-//!   and by the handler of SIGINT, SIGTERM and SIGHUP ([`install_signal_cleanup`]), which then
-//!   lets the signal end the process as it would have. Every creation, write, rename and
-//!   removal of a staged path happens under the list's lock, so the handler never races a
-//!   writer; once it holds the lock nothing is written any more. Only `kill -9` (and a power
-//!   cut) can leave a staged path behind; `batch` removes such leftovers from its directory.
+//!   and by the handler of SIGINT, SIGTERM and SIGHUP ([`install_signal_cleanup`], installed
+//!   with the first staged path), which then lets the signal end the process as it would have.
+//!   Every creation, write, rename and removal of a staged path happens under the list's lock,
+//!   so the handler never races a writer; once it holds the lock nothing is written any more.
+//!   Only `kill -9` (and a power cut) can leave a staged path behind; `batch` removes such
+//!   leftovers from its directory.
 //! - [`write_atomic`]: temporary file beside the target, `fsync`, rename, `fsync` of the
 //!   directory.
 //! - [`check_out_path`]: `--out` must name a directory by a plain last component and must not
@@ -21,7 +22,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::{self, Read, Seek, SeekFrom, Write};
 use std::path::{Component, Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::sync::{Mutex, MutexGuard, OnceLock, PoisonError};
 use std::time::Duration;
 
 use crate::error::CliError;
@@ -50,13 +51,26 @@ fn remove_path(p: &Path) {
     }
 }
 
+/// The handler of [`install_signal_cleanup`], installed by the first staged path
+/// ([`Staged::create`]): a run that stages nothing (a search printing its text) starts no
+/// handler thread, and until something is staged a terminating signal has nothing to remove
+/// and ends the process by its default action, as the handler would.
+static CLEANUP: OnceLock<Result<(), String>> = OnceLock::new();
+
+fn ensure_signal_cleanup() -> io::Result<()> {
+    CLEANUP
+        .get_or_init(|| install_signal_cleanup().map_err(|e| e.to_string()))
+        .clone()
+        .map_err(|e| io::Error::other(format!("cannot install the signal handler: {e}")))
+}
+
 /// Install the handler of SIGINT (Ctrl-C), SIGTERM and SIGHUP: remove every staged path, then
 /// end the process by the same signal (the shell sees 130, 143, 129).
 ///
 /// A signal the process was started with *ignored* stays ignored: `nohup paradyn batch … &`
 /// ignores SIGHUP and a background job of a non-interactive shell ignores SIGINT, and the user
 /// who arranged that expects the run to survive the hang-up or the terminal's Ctrl-C.
-pub fn install_signal_cleanup() -> io::Result<()> {
+fn install_signal_cleanup() -> io::Result<()> {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     let wanted: Vec<i32> = [SIGINT, SIGTERM, SIGHUP]
         .into_iter()
@@ -107,6 +121,7 @@ impl Staged {
     /// Register `path` and run `create` on it, both under the list's lock; if `create` fails
     /// whatever it left is removed.
     pub fn create<T>(path: PathBuf, create: impl FnOnce(&Path) -> io::Result<T>) -> io::Result<(Self, T)> {
+        ensure_signal_cleanup()?;
         let mut list = staged();
         list.push(path.clone());
         match create(&path) {

@@ -21,11 +21,8 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    // Ctrl-C, SIGTERM and SIGHUP remove this run's staging files before the process ends.
-    if let Err(e) = files::install_signal_cleanup() {
-        eprintln!("error: cannot install the signal handler: {e}");
-        return ExitCode::from(1);
-    }
+    // Ctrl-C, SIGTERM and SIGHUP remove this run's staging files before the process ends: the
+    // handler is installed with the first staged path (`files::Staged::create`).
     match cmd::run(args) {
         Ok(code) => code,
         Err(e) => {

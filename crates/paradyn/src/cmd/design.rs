@@ -251,6 +251,18 @@ fn json<T: serde::Serialize>(v: &T) -> Result<String> {
     crate::output::finite_json(v, "design result")
 }
 
+/// The result's JSON when it is printed (`--format json`) or written (`--out`); for the text
+/// alone only the check that every value is finite, which the JSON would have made (the JSON
+/// of a search holds every scanned point: its text is most of the work after the flights).
+fn json_if_used<T: serde::Serialize>(v: &T, format: Format, out: Option<&OutDir>) -> Result<String> {
+    if format == Format::Json || out.is_some() {
+        json(v)
+    } else {
+        crate::output::check_finite(v, "design result")?;
+        Ok(String::new())
+    }
+}
+
 /// The chosen mode's flag.
 fn mode(c: &DesignCommand) -> &'static str {
     if c.min_altitude {
@@ -506,7 +518,7 @@ fn run_min_altitude(c: &DesignCommand, p: Prepared) -> Result<ExitCode> {
     apply_scan(&mut o.scan, c, Dimension::Length)?;
     let (sc, cons, out, detail) = p.into_parts();
     let r = paradyn_design::min_altitude(&sc.model, &cons, &o).map_err(|e| lib_err(&sc.path, e))?;
-    let js = json(&r)?;
+    let js = json_if_used(&r, c.format, out.as_ref())?;
     // scan.csv is built only for an output directory (it is most of the work after the search).
     let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
     write_out(out, &js, csv)?;
@@ -556,7 +568,7 @@ fn run_latest_opening(c: &DesignCommand, p: Prepared, event: &str) -> Result<Exi
     apply_scan(&mut scan, c, dim)?;
     o.scan = Some(scan);
     let r = paradyn_design::latest_opening(&sc.model, event, &cons, &o).map_err(|e| lib_err(&sc.path, e))?;
-    let js = json(&r)?;
+    let js = json_if_used(&r, c.format, out.as_ref())?;
     // scan.csv is built only for an output directory (it is most of the work after the search).
     let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
     write_out(out, &js, csv)?;
@@ -623,8 +635,12 @@ fn run_optimize(c: &DesignCommand, p: Prepared) -> Result<ExitCode> {
     let (sc, cons, out, detail) = p.into_parts();
     let r =
         paradyn_design::optimize(&sc.model, &cons, &vars, objective, &o).map_err(|e| lib_err(&sc.path, e))?;
-    let js = json(&r)?;
-    write_out(out, &js, Some(("trace.csv", trace_csv(&r)?)))?;
+    let js = json_if_used(&r, c.format, out.as_ref())?;
+    let trace = match &out {
+        Some(_) => Some(("trace.csv", trace_csv(&r)?)),
+        None => None,
+    };
+    write_out(out, &js, trace)?;
     print_result(c.format, &js, || {
         optimize_text(sc.model.name(), &r, &cons, detail)
     })?;
