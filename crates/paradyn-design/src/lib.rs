@@ -47,3 +47,14 @@ pub use search::{
 };
 pub use sensitivity::{sensitivity, SensitivityOptions, SensitivityResult, SensitivityRow};
 pub use variant::{Assessment, Evaluator, Setting};
+
+/// Start the thread pool the searches fly on, and build the atmosphere's pressure table on
+/// it, in the background: a front end calls this before it reads its scenario, so that its
+/// first search's first round waits neither for the pool's threads nor for the table (which
+/// the first flight would build while the other threads' flights wait for it). Results do not
+/// change: it only moves one-off work earlier.
+pub fn warm_up() {
+    rayon::spawn(|| {
+        std::hint::black_box(paradyn_sim::atmosphere::standard_pressure(0.0));
+    });
+}

@@ -376,6 +376,7 @@ impl Prepared {
 }
 
 pub fn run(c: &DesignCommand) -> Result<ExitCode> {
+    paradyn_design::warm_up();
     check_mode_flags(c)?;
     c.robust.check(c.optimize)?;
     let p = prepare(c)?;
