@@ -382,7 +382,7 @@ fn bisect_plain(
 fn next_midpoint(l: &Sample, u: &Sample, m: f64, tolerance: f64) -> Option<f64> {
     let root = secant_root((l.x, l), (u.x, u))?;
     let (lo, hi) = if root < m { (l.x, m) } else { (m, u.x) };
-    (hi - lo > tolerance).then(|| 0.5 * (lo + hi))
+    (hi - lo > tolerance).then_some(0.5 * (lo + hi))
 }
 
 /// The values the cold search's bisection ends on: `lo + k·δ`, `δ` the grid step halved until
