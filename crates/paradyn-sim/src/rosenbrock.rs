@@ -30,7 +30,9 @@
 // Index loops over the state components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{initial_step, Dense, Dopri5, Interpolant, OdeError, Rhs, Settings, Stats, Stepper};
+use crate::ode::{
+    initial_step, Dense, Dopri5, Interpolant, OdeError, Rhs, Settings, Stats, StepControl, Stepper,
+};
 
 /// ROS34PW2's diagonal `γ`.
 const GAMMA: f64 = 4.358_665_215_084_59e-1;
@@ -71,11 +73,44 @@ const B_HAT: [f64; 4] = [
 /// Order of the propagated solution.
 pub const ORDER: i32 = 3;
 
+/// The elementary (I) step-size control of [`Rosenbrock`], a [`StepControl`] like Dormand–
+/// Prince's PI control ([`crate::dopri5::PiControl`]): the error estimate is `O(h³)` (embedded
+/// order 2), so `h_new = h · clamp(0.9 · err^(−1/3), 0.2, 6)`, at most `h` right after a
+/// rejection; a rejected attempt shrinks by `clamp(0.9 · err^(−1/3), 0.2, 1)`, a failed one
+/// (not finite, or `I − hγJ` singular) by 0.2. It has no memory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct IControl;
+
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 6.0;
 /// The error estimate is `O(h³)` (embedded order 2).
 const EXPO: f64 = 1.0 / 3.0;
+
+impl StepControl for IControl {
+    fn initial() -> Self {
+        Self
+    }
+
+    #[inline]
+    fn accepted(&mut self, h: f64, err: f64, after_reject: bool) -> f64 {
+        let mut fac = (SAFETY * err.max(1e-10).powf(-EXPO)).clamp(FAC_MIN, FAC_MAX);
+        if after_reject {
+            fac = fac.min(1.0);
+        }
+        h * fac
+    }
+
+    #[inline]
+    fn rejected(&self, h: f64, err: f64) -> f64 {
+        h * (SAFETY * err.powf(-EXPO)).clamp(FAC_MIN, 1.0)
+    }
+
+    #[inline]
+    fn failed(&self, h: f64) -> f64 {
+        h * FAC_MIN
+    }
+}
 /// Accepted steps after which the Jacobian is recomputed even without a rejection.
 const JAC_MAX_AGE: usize = 10;
 /// The shortest fully-open piece (s) worth watching for stiffness: Dormand–Prince's steps take
@@ -248,6 +283,8 @@ pub struct Rosenbrock<const N: usize> {
     pub f: [f64; N],
     /// Proposed next step.
     h: f64,
+    /// The step-size controller.
+    control: IControl,
     /// The Jacobian in use.
     jac: Matrix<N>,
     /// `∂f/∂t` where `jac` was computed.
@@ -281,6 +318,7 @@ impl<const N: usize> Rosenbrock<N> {
             y,
             f: f0,
             h,
+            control: IControl::initial(),
             jac,
             dfdt,
             jac_fresh: true,
@@ -412,8 +450,8 @@ impl<const N: usize> Rosenbrock<N> {
             self.refresh_jacobian(rhs);
         }
         self.h = match error {
-            Some(err) => h * (SAFETY * err.powf(-EXPO)).clamp(FAC_MIN, 1.0),
-            None => h * FAC_MIN,
+            Some(err) => self.control.rejected(h, err),
+            None => self.control.failed(h),
         };
         if self.h >= h_min {
             Ok(())
@@ -454,11 +492,7 @@ impl<const N: usize> Rosenbrock<N> {
         f1: [f64; N],
     ) -> Hermite<N> {
         let dense = Hermite::new(self.t, h, (&self.y, &self.f), (&y1, &f1));
-        let mut fac = (SAFETY * err.max(1e-10).powf(-EXPO)).clamp(FAC_MIN, FAC_MAX);
-        if after_reject {
-            fac = fac.min(1.0);
-        }
-        let mut h_new = h * fac;
+        let mut h_new = self.control.accepted(h, err, after_reject);
         if last {
             h_new = h_new.max(h);
         }
