@@ -204,7 +204,9 @@ pub struct SolverConfig {
     pub rtol: f64,
     /// Absolute tolerance of the local error estimate (m for positions, m/s for velocities).
     pub atol: f64,
-    /// Largest step (s).
+    /// Largest step (s). The default, 100 s, is about three times the longest step the error
+    /// control takes at the default tolerance (the Rosenbrock steps of a long fully open
+    /// descent, ≈ 30 s; docs/model.md, *Numerics*), so the tolerance sizes the steps.
     pub max_step: f64,
     /// Simulated-time limit (s): no impact by then is an error.
     pub max_time: f64,
@@ -220,7 +222,7 @@ impl Default for SolverConfig {
             method: Method::Dopri5,
             rtol: DEFAULT_RTOL,
             atol: DEFAULT_ATOL,
-            max_step: 10.0,
+            max_step: 100.0,
             max_time: 7200.0,
             max_steps: 1_000_000,
             output_interval: 0.05,

@@ -11,7 +11,8 @@
 //! The explicit time dependence enters as `+ h²γ_i ∂f/∂t` (`γ_i = γ + Σ_j γ_ij`). As a
 //! W-method its order holds for any matrix in place of `J` (test
 //! `order_three_with_any_matrix`), so `J` and `∂f/∂t` — forward differences of `f` — are kept
-//! over up to ten accepted steps and refreshed after a rejection. Cost per accepted step: 3
+//! over two accepted steps ([`JAC_MAX_AGE`]) and refreshed after a rejection. The step size
+//! follows Gustafsson's predictive control ([`Predictive`]). Cost per accepted step: 3
 //! stage evaluations and `f` at the new point (the next step's first stage and the dense
 //! output's end slope), plus `N + 1` evaluations each time the derivatives are refreshed.
 //! Dense output: the cubic Hermite interpolant of `y0, f0, y1, f1` (local error `O(h⁴)`, the
@@ -21,11 +22,13 @@
 //! `run_inner`: nothing scheduled before the time limit and at least [`LONG_PIECE`] to the
 //! ground by height / descent rate): Dormand–Prince 5(4), exactly
 //! (the same steps, so a flight that never turns stiff is bit for bit the DP5 flight), until
-//! the step size has stopped growing and the stability test says DP5 is at its bound: the
-//! forward-difference Jacobian's spectral radius `ρ` times the proposed step, `h·ρ ≥`
+//! the step size has stopped growing fast and the stability test says DP5 is near its bound:
+//! the forward-difference Jacobian's spectral radius `ρ` times the proposed step, `h·ρ ≥`
 //! [`STIFF_H_RHO`] (DP5's stability interval on the negative real axis ends at `h|λ| ≈ 3.3`;
 //! Hairer's `dopri5` declares stiffness at 3.25, Hairer & Wanner *Solving ODEs II*, §IV.2).
-//! From there the piece continues with [`Rosenbrock`], starting from that Jacobian.
+//! From there the piece continues with [`Rosenbrock`], starting from that Jacobian. The step
+//! the piece ends with is carried into the next; a resumed piece runs the test before its
+//! first step too, so a descent cut by a root (a wind-table knot) goes on with Rosenbrock.
 
 // Index loops over the state components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -111,15 +114,67 @@ impl StepControl for IControl {
         h * FAC_MIN
     }
 }
-/// Accepted steps after which the Jacobian is recomputed even without a rejection.
-const JAC_MAX_AGE: usize = 10;
+/// Gustafsson's predictive step-size control (K. Gustafsson, ACM TOMS 20 (1994) 496–517; as in
+/// Hairer's `rodas.f`), the control of [`Rosenbrock`]: after an accepted step
+/// that follows another, the proposal of [`IControl`] is capped by the step that the error's
+/// observed growth predicts, `h · 0.9 · (h/h_acc) · (err_acc/err²)^(1/3)` (clamped like
+/// [`IControl`]'s factor; `h_acc`, `err_acc ≥ 0.01`: the previous accepted step). Where the
+/// error grows faster than `h³` — a W-method's Jacobian grows stale at `h·ρ(J)` ≈ 30 — the
+/// I control alone overshoots and every other step was rejected; rejections and failures
+/// are [`IControl`]'s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Predictive {
+    /// `(h_acc, max(err_acc, 0.01))` of the previous accepted step.
+    last: Option<(f64, f64)>,
+}
+
+impl StepControl for Predictive {
+    fn initial() -> Self {
+        Self { last: None }
+    }
+
+    #[inline]
+    fn accepted(&mut self, h: f64, err: f64, after_reject: bool) -> f64 {
+        let mut h_new = IControl.accepted(h, err, after_reject);
+        if let Some((h_acc, err_acc)) = self.last {
+            let e = err.max(1e-10);
+            let fac = (SAFETY * (h / h_acc) * (err_acc / (e * e)).powf(EXPO)).clamp(FAC_MIN, FAC_MAX);
+            h_new = h_new.min(h * fac);
+        }
+        self.last = Some((h, err.max(1e-2)));
+        h_new
+    }
+
+    #[inline]
+    fn rejected(&self, h: f64, err: f64) -> f64 {
+        IControl.rejected(h, err)
+    }
+
+    #[inline]
+    fn failed(&self, h: f64) -> f64 {
+        IControl.failed(h)
+    }
+}
+
+/// Accepted steps after which the Jacobian is recomputed even without a rejection. At the
+/// descent's steps (`h·ρ(J)` ≈ 30) the error estimate grows with the Jacobian's age (from
+/// 5000 m, steps of 26–30 s: err ≈ 0.4 with a fresh one, 1.0–1.3 at age 2), so a fresh one every
+/// other step buys longer steps than its `N + 1` evaluations cost (measured on that flight,
+/// age 10 → 2: 99 → 96 steps, 12 → 4 rejections, 635 → 614 right-hand sides).
+const JAC_MAX_AGE: usize = 2;
 /// The shortest fully-open piece (s) worth watching for stiffness: Dormand–Prince's steps take
 /// tens of seconds of the decaying transient to grow to the stability bound (in the standard
 /// flight's 10 s last piece they grow from 0.02 s to 1.25 s and never reach it), so a shorter
 /// piece is left to Dormand–Prince alone, exactly as before, without the watch's overhead.
 pub const LONG_PIECE: f64 = 60.0;
-/// `h·ρ(J)` at or above which Dormand–Prince 5(4) counts as limited by stability.
-pub const STIFF_H_RHO: f64 = 2.5;
+/// `h·ρ(J)` at or above which Dormand–Prince 5(4) counts as limited by stability: below its
+/// bound 3.3, because its steps, growing by less than 19 % a step once the switch is tested,
+/// reach the bound within a few steps, and the Rosenbrock steps from there cost less (from
+/// 5000 m the switch comes at t = 24 s instead of 42 s: 6 steps and 26 right-hand sides fewer).
+pub const STIFF_H_RHO: f64 = 2.0;
+/// The growth of the explicit steps below which the switch is tested: the newest four at most
+/// this times the four before (at most 19 % a step).
+const GROWN: f64 = 2.0;
 
 /// The dense output of one [`Rosenbrock`] step: the cubic Hermite interpolant through
 /// `(t0, y0, f0)` and `(t0 + h, y1, f1)`.
@@ -284,7 +339,7 @@ pub struct Rosenbrock<const N: usize> {
     /// Proposed next step.
     h: f64,
     /// The step-size controller.
-    control: IControl,
+    control: Predictive,
     /// The Jacobian in use.
     jac: Matrix<N>,
     /// `∂f/∂t` where `jac` was computed.
@@ -318,7 +373,7 @@ impl<const N: usize> Rosenbrock<N> {
             y,
             f: f0,
             h,
-            control: IControl::initial(),
+            control: Predictive::initial(),
             jac,
             dfdt,
             jac_fresh: true,
@@ -567,6 +622,8 @@ pub struct StiffSwitch<const N: usize> {
     next_test: usize,
     /// Evaluations spent on stability tests that did not switch.
     test_evals: usize,
+    /// Whether the stability test runs before the first step too (a resumed piece).
+    at_once: bool,
 }
 
 /// The dense output of a [`StiffSwitch`] step.
@@ -608,8 +665,9 @@ impl<const N: usize> StiffSwitch<N> {
         matches!(self.phase, Phase::Implicit(..))
     }
 
-    /// Before an explicit step: when the last eight steps have stopped growing (the newest
-    /// four at most 1.2× the four before), test `h·ρ(J)`; switch when it reaches
+    /// Before an explicit step: when the last eight steps have stopped growing fast (the
+    /// newest four at most [`GROWN`] times the four before), or before the first step of a
+    /// resumed piece, test `h·ρ(J)`; switch when it reaches
     /// [`STIFF_H_RHO`], else test again eight steps later at the earliest.
     fn maybe_switch<R: Rhs<N>>(&mut self, rhs: &mut R) -> Result<(), OdeError> {
         let Phase::Explicit(dp) = &self.phase else {
@@ -619,7 +677,8 @@ impl<const N: usize> StiffSwitch<N> {
         let r = &self.recent;
         let newest = r[4..].iter().fold(0.0, |a: f64, &b| a.max(b));
         let before = r[..4].iter().fold(0.0, |a: f64, &b| a.max(b));
-        if n < self.next_test || n < r.len() || newest > 1.2 * before {
+        let at_once = self.at_once && n == 0;
+        if !at_once && (n < self.next_test || n < r.len() || newest > GROWN * before) {
             return Ok(());
         }
         let jac = jacobian(dp.t, &dp.y, &dp.f, rhs);
@@ -640,12 +699,13 @@ impl<const N: usize> StiffSwitch<N> {
 
 impl<const N: usize> StiffSwitch<N> {
     /// Dormand–Prince 5(4) watched for stiffness, from a started (or resumed) DP5.
-    fn explicit(dp: Dopri5<N>) -> Self {
+    fn explicit(dp: Dopri5<N>, at_once: bool) -> Self {
         Self {
             phase: Phase::Explicit(dp),
             recent: [0.0; 8],
             next_test: 0,
             test_evals: 0,
+            at_once,
         }
     }
 }
@@ -660,11 +720,16 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
         f0: [f64; N],
         rhs: &mut R,
     ) -> Result<Self, OdeError> {
-        Ok(Self::explicit(<Dopri5<N> as Stepper<N>>::start(
-            settings, t, y, f0, rhs,
-        )?))
+        Ok(Self::explicit(
+            <Dopri5<N> as Stepper<N>>::start(settings, t, y, f0, rhs)?,
+            false,
+        ))
     }
-    /// Resumes Dormand–Prince 5(4) with the carried step, as [`Dopri5`]'s [`Stepper::resume`].
+    /// Resumes Dormand–Prince 5(4) with the carried step, as [`Dopri5`]'s [`Stepper::resume`],
+    /// and tests that step for stiffness before the first step: a piece after a root that
+    /// ended a switched descent (a wind-table knot) goes on with [`Rosenbrock`] at once
+    /// instead of growing Dormand–Prince's steps to the bound again (`N + 1` evaluations
+    /// when it does not switch).
     fn resume<R: Rhs<N>>(
         settings: Settings,
         t: f64,
@@ -673,9 +738,17 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
         h: f64,
         rhs: &mut R,
     ) -> Result<Self, OdeError> {
-        Ok(Self::explicit(<Dopri5<N> as Stepper<N>>::resume(
-            settings, t, y, f0, h, rhs,
-        )?))
+        Ok(Self::explicit(
+            <Dopri5<N> as Stepper<N>>::resume(settings, t, y, f0, h, rhs)?,
+            true,
+        ))
+    }
+    /// The proposal of the integrator running, carried into the next piece.
+    fn proposal(&self) -> Option<f64> {
+        Some(match &self.phase {
+            Phase::Explicit(dp) => dp.proposal(),
+            Phase::Implicit(ros, _) => ros.proposal(),
+        })
     }
     fn step<R: Rhs<N>>(&mut self, t_end: f64, rhs: &mut R) -> Result<Self::Dense, OdeError> {
         self.maybe_switch(rhs)?;
@@ -891,6 +964,24 @@ mod tests {
         for w in worst.windows(2) {
             assert!((w[0] / w[1]).log2() > 3.5, "{worst:?}");
         }
+    }
+
+    /// The predictive control proposes what the I control does on a first step and when the
+    /// error grows like `h³`, and less when it grows faster (the stale-Jacobian steps of the
+    /// descent); rejections and failures are the I control's.
+    #[test]
+    fn the_predictive_control_caps_the_i_control_when_the_error_grows_fast() {
+        let i = |h: f64, err: f64| IControl.accepted(h, err, false);
+        let mut p = Predictive::initial();
+        assert_eq!(p.accepted(1.0, 0.01, false), i(1.0, 0.01));
+        let cubic = 0.01 * 1.5f64.powi(3);
+        let mut q = p;
+        let (a, b) = (q.accepted(1.5, cubic, false), i(1.5, cubic));
+        assert!((a - b).abs() <= 1e-12 * b, "{a} vs {b}");
+        let fast = p.accepted(1.5, 0.8, false);
+        assert!(fast < 0.4 * i(1.5, 0.8), "{fast} vs {}", i(1.5, 0.8));
+        assert_eq!(p.rejected(2.0, 3.0), IControl.rejected(2.0, 3.0));
+        assert_eq!(p.failed(2.0), IControl.failed(2.0));
     }
 
     /// `ρ` of matrices whose eigenvalues are known: a real diagonal, a rotation (±2i), a

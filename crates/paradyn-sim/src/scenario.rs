@@ -271,7 +271,7 @@ pub struct Solver {
     /// Absolute tolerance of the local error estimate, in m and m/s (1e-6 by default).
     #[serde(default)]
     pub atol: Option<f64>,
-    /// Largest integration step (a time; 10 s by default).
+    /// Largest integration step (a time; 100 s by default).
     #[serde(default)]
     pub max_step: Option<Quantity>,
     /// Simulated-time limit: no impact by then is an error (a time; 7200 s by default).

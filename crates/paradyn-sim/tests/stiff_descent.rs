@@ -6,10 +6,14 @@
 use paradyn_sim::{fly, FlyOptions, Model};
 
 fn drop_5000m(method: &str, tol: f64) -> Model {
+    Model::from_value(&drop_5000m_json(method, tol)).unwrap()
+}
+
+fn drop_5000m_json(method: &str, tol: f64) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_str(include_str!("../../../configs/sirac.json")).unwrap();
     v["release"]["altitude"] = serde_json::json!("5000 m");
     v["solver"] = serde_json::json!({"method": method, "rtol": tol, "atol": tol});
-    Model::from_value(&v).unwrap()
+    v
 }
 
 /// The bound on the landing's deviation at tolerance `tol`. Each accepted step's scaled RMS
@@ -74,4 +78,28 @@ fn the_5000m_descent_is_not_held_at_dormand_prince_s_stability_bound() {
         .summary;
     assert!(s.impact.time > 660.0);
     assert!(s.solver.rhs_evaluations < 1260, "{:?}", s.solver);
+}
+
+/// The descent's Rosenbrock steps are sized by the tolerance, not by `solver.max_step`: with
+/// the default (100 s) the 5000 m drop is the same flight, to the last digit, as with 1000 s,
+/// while the former default of 10 s holds its steps and costs more.
+#[test]
+fn the_descent_s_steps_are_sized_by_the_tolerance_not_by_max_step() {
+    let with = |max_step: Option<&str>| {
+        let mut v = drop_5000m_json("dopri5", 1e-6);
+        if let Some(m) = max_step {
+            v["solver"]["max_step"] = serde_json::json!(m);
+        }
+        fly(&Model::from_value(&v).unwrap(), FlyOptions::default())
+            .unwrap()
+            .summary
+    };
+    let (default, long, short) = (with(None), with(Some("1000 s")), with(Some("10 s")));
+    assert_eq!(default, long);
+    assert!(
+        short.solver.steps > default.solver.steps + 20,
+        "{:?} vs {:?}",
+        short.solver,
+        default.solver
+    );
 }
