@@ -539,16 +539,23 @@ fn term_values<const N: usize>(
 struct Buffers {
     /// The armed height triggers: event index and height.
     heights: Vec<(usize, f64)>,
-    /// Which quantities the peaks track in this piece (0: load factor, `1 + i`: load `i`).
-    tracked: Vec<bool>,
-    /// Each quantity's last two samples.
-    hist: Vec<[f64; 2]>,
-    /// Each quantity's sample at the end of the current step.
-    end_samples: Vec<f64>,
-    /// The refinements' evaluation.
+    /// Each quantity the peaks can track (0: load factor, `1 + i`: load `i`): whether it is
+    /// tracked in this piece and its last two samples.
+    tracked: Vec<Tracked>,
+    /// The refinements' evaluation: they use only its `out_of_atmosphere` flag, so it holds
+    /// no loads (no vectors).
     scratch: Aux,
     /// The events to fire at one instant.
     fire_list: Vec<usize>,
+}
+
+/// One quantity the peaks can track ([`Buffers::tracked`]).
+#[derive(Debug, Clone, Copy)]
+struct Tracked {
+    /// Tracked in this piece (the load factor always; a load while its canopy is a term).
+    on: bool,
+    /// The last two samples (the older `−∞` at the piece's start).
+    hist: [f64; 2],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -598,8 +605,9 @@ struct Sim<'a, const N: usize> {
     events: Vec<EventState>,
     impulses: Vec<ActiveImpulse>,
     stages: Vec<Stage>,
-    /// The attached canopies of each stage.
-    stage_parts: Vec<Vec<StagePart>>,
+    /// The attached canopies of every stage, each with the index of its stage in `stages`
+    /// (in stage order: one vector for the flight).
+    stage_parts: Vec<(usize, StagePart)>,
     stats: ode::Stats,
     segments: usize,
     peak_n: Peak,
@@ -638,8 +646,9 @@ impl<'a, const N: usize> Sim<'a, N> {
         y[1] = r.altitude;
         y[2] = r.speed * r.angle.cos();
         y[3] = r.speed * r.angle.sin();
-        let mut knots = m.wind.knots();
-        knots.extend(m.atmosphere.kinks());
+        // The atmosphere's kinks first: a calm flight's knots are that vector alone.
+        let mut knots = m.atmosphere.kinks();
+        knots.extend(m.wind.knots());
         knots.retain(|k| *k > 0.0);
         // Sorted, so that a step looks only at the knots between its end heights.
         knots.sort_by(f64::total_cmp);
@@ -661,6 +670,11 @@ impl<'a, const N: usize> Sim<'a, N> {
                 Trigger::After { .. } => EventState::default(),
             })
             .collect();
+        // A stage starts at the release and at each deploy, release and disreef (the
+        // vectors of the stages are sized once).
+        let stages = 1
+            + m.events.iter().map(|e| e.actions.len()).sum::<usize>()
+            + m.parachutes.iter().map(|p| p.reefing.len()).sum::<usize>();
         Self {
             m,
             opts,
@@ -670,8 +684,8 @@ impl<'a, const N: usize> Sim<'a, N> {
             track,
             events,
             impulses: Vec::new(),
-            stages: Vec::new(),
-            stage_parts: Vec::new(),
+            stages: Vec::with_capacity(stages),
+            stage_parts: Vec::with_capacity(stages * m.parachutes.len()),
             stats: ode::Stats::default(),
             segments: 0,
             peak_n: Peak {
@@ -1012,8 +1026,17 @@ impl<'a, const N: usize> Sim<'a, N> {
     /// Start a new stage if the configuration changed now (merging changes at one instant).
     fn note_stage(&mut self) {
         let m = self.m;
+        // A change at the instant the last stage started replaces it (and its parts).
+        let replace = self.stages.last().is_some_and(|last| last.start_time == self.t);
+        let index = if replace {
+            self.stages.len() - 1
+        } else {
+            self.stages.len()
+        };
+        if replace {
+            self.stage_parts.retain(|(k, _)| *k != index);
+        }
         // The attached canopies; the words are written at the end.
-        let mut parts = Vec::new();
         let mut mass = m.store.mass;
         let mut cds = m.store.cd * m.store.area;
         for (i, (c, p)) in self.chutes.iter().zip(&m.parachutes).enumerate() {
@@ -1027,11 +1050,14 @@ impl<'a, const N: usize> Sim<'a, N> {
             if deployed {
                 cds += p.count * p.full_drag_area() * ratio;
             }
-            parts.push(StagePart {
-                chute: i,
-                deployed,
-                reefed: (ratio < 1.0).then_some(ratio),
-            });
+            self.stage_parts.push((
+                index,
+                StagePart {
+                    chute: i,
+                    deployed,
+                    reefed: (ratio < 1.0).then_some(ratio),
+                },
+            ));
         }
         let vt = |h: f64| {
             let rho = m.atmosphere.density(h).map(|d| d.0).unwrap_or(f64::NAN);
@@ -1049,28 +1075,36 @@ impl<'a, const N: usize> Sim<'a, N> {
             terminal_velocity_at_start: vt(self.y[1]),
         };
         if let Some(last) = self.stages.last_mut() {
-            if last.start_time == self.t {
+            if replace {
                 let number = last.number;
                 *last = Stage { number, ..stage };
-                if let Some(lp) = self.stage_parts.last_mut() {
-                    *lp = parts;
-                }
                 return;
             }
             last.end_time = self.t;
         }
         self.stages.push(stage);
-        self.stage_parts.push(parts);
     }
 
     /// "pilot (deployed) + drag (packed) + store" for each stage; "drag (reefed 0.1)"; a
     /// cluster "3 × main (deployed)". One string per stage, written in place.
     fn describe_stages(&mut self) {
         use std::fmt::Write as _;
-        for (st, parts) in self.stages.iter_mut().zip(&self.stage_parts) {
+        for (k, st) in self.stages.iter_mut().enumerate() {
+            let parts = || {
+                self.stage_parts
+                    .iter()
+                    .filter(|(s, _)| *s == k)
+                    .map(|(_, part)| part)
+            };
             let words = &mut st.configuration;
             words.clear();
-            for part in parts {
+            // Room for the words (a name, a count and a ratio each), so the string is
+            // allocated once.
+            let room: usize = parts()
+                .map(|part| self.m.parachutes[part.chute].name.len() + 48)
+                .sum();
+            words.reserve(room + "store".len());
+            for part in parts() {
                 let p = &self.m.parachutes[part.chute];
                 if p.count > 1.0 {
                     let _ = write!(words, "{} × ", p.count);
@@ -1143,7 +1177,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             max_steps: m.solver.max_steps,
             ..Settings::default()
         };
-        self.note_stage();
+        // The first stage: the configuration once the events at the release have fired.
         self.apply_instant(None, None)?;
         self.note_stage();
         // The labels of the trajectory's event rows (none without a trajectory).
@@ -1405,7 +1439,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 None => (t_new, y_new, (t_new >= t_next).then_some(Stop::Breakpoint)),
             };
             let last = stop.is_some();
-            self.step_peaks(cfg, env, &mut b, &mut track, dense, (t_old, t_end), last, aux);
+            self.step_peaks(cfg, env, &mut b, &mut track, &dense, (t_old, t_end), last, aux);
             self.step_jerk(
                 cfg,
                 env,
@@ -1454,9 +1488,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         Ok(ode)
     }
 
-    /// Fill the piece's buffers: the armed height triggers, the tracked quantities with
-    /// their first samples (from `aux`, the full evaluation at the piece's start) and the
-    /// scratch evaluation.
+    /// Fill the piece's buffers: the armed height triggers and the tracked quantities with
+    /// their first samples (from `aux`, the full evaluation at the piece's start).
     fn prepare_buffers(&self, cfg: &Config, aux: &Aux, b: &mut Buffers) {
         b.heights.clear();
         b.heights
@@ -1469,18 +1502,12 @@ impl<'a, const N: usize> Sim<'a, N> {
             }));
         let nq = 1 + self.m.parachutes.len();
         b.tracked.clear();
-        b.tracked.resize(nq, false);
-        b.tracked[0] = true;
+        b.tracked.extend((0..nq).map(|q| Tracked {
+            on: q == 0,
+            hist: [f64::NEG_INFINITY, tracked_sample(aux, q)],
+        }));
         for term in &cfg.terms {
-            b.tracked[1 + term.chute] = true;
-        }
-        b.hist.clear();
-        b.hist
-            .extend((0..nq).map(|q| [f64::NEG_INFINITY, tracked_sample(aux, q)]));
-        b.end_samples.clear();
-        b.end_samples.resize(nq, 0.0);
-        if b.scratch.loads.len() != self.m.parachutes.len() {
-            b.scratch = self.new_aux();
+            b.tracked[1 + term.chute].on = true;
         }
     }
 
@@ -1617,16 +1644,13 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         b: &mut Buffers,
         track: &mut PieceTrack<D, N>,
-        dense: D,
+        dense: &D,
         (t_old, t_end): (f64, f64),
         last: bool,
         aux: &Aux,
     ) {
         let mass = cfg.mass;
         self.update_peaks(t_end, aux, mass);
-        for (q, es) in b.end_samples.iter_mut().enumerate() {
-            *es = tracked_sample(aux, q);
-        }
         let prev = track.prev_acc;
         let da2 = (aux.ax - prev[0]).powi(2) + (aux.ah - prev[1]).powi(2);
         let da2 = if N == PLANAR {
@@ -1637,14 +1661,14 @@ impl<'a, const N: usize> Sim<'a, N> {
         track.chord = da2.sqrt() / (t_end - t_old).max(1e-300);
         track.prev_acc = [aux.ax, aux.ah, aux.ay];
         let steps = &mut track.steps;
-        steps.push(dense);
+        steps.push(*dense);
         const NONE: f64 = f64::NEG_INFINITY;
         for q in 0..b.tracked.len() {
-            if !b.tracked[q] {
+            if !b.tracked[q].on {
                 continue;
             }
-            let [a, c0] = b.hist[q];
-            let c = b.end_samples[q];
+            let [a, c0] = b.tracked[q].hist;
+            let c = tracked_sample(aux, q);
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
                 let lo = steps.get(1).map_or(t_old, |d| d.span().0);
@@ -1654,7 +1678,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             if last && is_local_max(c0, c, NONE) && c + spread(c0, c, NONE) >= self.running_peak(q) {
                 self.refine_sample(cfg, env, steps, q, t_old, t_end, &mut b.scratch, mass);
             }
-            b.hist[q] = [c0, c];
+            b.tracked[q].hist = [c0, c];
         }
     }
 
@@ -1730,7 +1754,13 @@ impl<'a, const N: usize> Sim<'a, N> {
             let mut dy = [0.0; N];
             rhs(cfg, env, t, &y, &mut dy, &mut scratch);
             let loads = (0..self.m.parachutes.len())
-                .map(|i| if b.tracked[1 + i] { scratch.loads[i] } else { 0.0 })
+                .map(|i| {
+                    if b.tracked[1 + i].on {
+                        scratch.loads[i]
+                    } else {
+                        0.0
+                    }
+                })
                 .collect();
             let load_factor = scratch.load_factor;
             let jerk = jerk_at(cfg, env, t, &y, track.t_piece, t_end, &mut scratch);
