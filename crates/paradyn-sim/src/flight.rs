@@ -1616,19 +1616,21 @@ impl<'a, const N: usize> Sim<'a, N> {
                 );
             }
         }
-        for (on, threshold, why) in [
-            (track.awaiting_air, AIRFLOW_START, Stop::Airflow),
-            (track.retro, track.stall, Stop::Stall),
-        ] {
-            if on {
-                consider(
-                    va(y_old) - threshold,
-                    va(y_new) - threshold,
-                    &|t| va(&dense.at(t)) - threshold,
-                    why,
-                    f64::NAN,
-                );
-            }
+        // The airflow and stall thresholds, in that order (most pieces have neither).
+        let mut speed = |threshold: f64, why: Stop| {
+            consider(
+                va(y_old) - threshold,
+                va(y_new) - threshold,
+                &|t| va(&dense.at(t)) - threshold,
+                why,
+                f64::NAN,
+            );
+        };
+        if track.awaiting_air {
+            speed(AIRFLOW_START, Stop::Airflow);
+        }
+        if track.retro {
+            speed(track.stall, Stop::Stall);
         }
         root
     }
