@@ -468,26 +468,74 @@ fn load_factor<const N: usize>(p: &Point) -> f64 {
     }
 }
 
-/// One quantity the peaks track at `(t, y)`: the load factor (`q = 0`) or the load of
-/// parachute `q − 1` (a term of `cfg`); the same value as [`rhs`] leaves in `aux`, without
-/// the other loads.
-fn quantity_at<const N: usize>(
-    cfg: &Config,
-    env: &Env,
-    t: f64,
-    y: &[f64; N],
-    q: usize,
-    aux: &mut Aux,
-) -> f64 {
-    let mut dy = [0.0; N];
-    let p = rhs_core::<N>(cfg, env, t, y, &mut dy, aux, false);
+/// One quantity the peaks track at the evaluation `p` ([`rhs_core`]'s): the load factor
+/// (`q = 0`) or the load of parachute `q − 1` (a term of `cfg`); the same value as [`rhs`]
+/// leaves in `aux`, without the other loads.
+fn quantity_of<const N: usize>(cfg: &Config, p: &Point, q: usize) -> f64 {
     if q == 0 {
-        return load_factor::<N>(&p);
+        return load_factor::<N>(p);
     }
     cfg.terms
         .iter()
         .find(|term| term.chute == q - 1)
-        .map_or(0.0, |term| term_load::<N>(cfg, term, &p).max(0.0))
+        .map_or(0.0, |term| term_load::<N>(cfg, term, p).max(0.0))
+}
+
+/// The refinements' evaluations in the current step: each dense-output time evaluated, its
+/// state and [`rhs_core`]'s point there. The refinements of several quantities (and the
+/// jerk's) over the same step often probe the same times — a quantity rising into a piece's
+/// end sends Brent's method down the same golden sections for each — and a time is evaluated
+/// once: the same state and point as evaluating it again, bit for bit. Cleared at each step
+/// (the steps' ring changes).
+#[derive(Debug, Default)]
+struct Evals<const N: usize> {
+    /// The evaluation's by-products (only its `out_of_atmosphere` flag is set: no loads).
+    aux: Aux,
+    points: Vec<(f64, [f64; N], Point)>,
+    /// Where the next time is looked for first: after the last one found (a refinement
+    /// repeating an earlier one's times asks for them in the same order).
+    next: usize,
+}
+
+impl<const N: usize> Evals<N> {
+    /// Forget the last step's evaluations.
+    fn clear(&mut self) {
+        self.points.clear();
+        self.next = 0;
+    }
+
+    /// The index in `points` of the state at `t` on the dense output of `steps` and the
+    /// evaluation there.
+    fn at<D: Interpolant<N>>(&mut self, cfg: &Config, env: &Env, steps: &[Option<&D>; 3], t: f64) -> usize {
+        let same = |e: &(f64, [f64; N], Point)| e.0.to_bits() == t.to_bits();
+        let found = match self.points.get(self.next) {
+            Some(e) if same(e) => Some(self.next),
+            _ => self.points.iter().position(same),
+        };
+        if let Some(i) = found {
+            self.next = i + 1;
+            return i;
+        }
+        let y = state_at(steps, t);
+        let mut dy = [0.0; N];
+        let p = rhs_core::<N>(cfg, env, t, &y, &mut dy, &mut self.aux, false);
+        self.points.push((t, y, p));
+        self.next = self.points.len();
+        self.points.len() - 1
+    }
+}
+
+/// `f(t, y)` from [`rhs_core`]'s point `p` at `(t, y)`: the derivative it wrote, component by
+/// component.
+fn flow<const N: usize>(y: &[f64; N], p: &Point) -> [f64; N] {
+    let mut f = [0.0; N];
+    f[..4].copy_from_slice(&[y[2], y[3], p.ax, p.ah]);
+    if N != PLANAR {
+        f[IY] = y[IVY];
+        f[IVY] = p.ay;
+        f[IS] = p.va;
+    }
+    f
 }
 
 /// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`, air
@@ -536,15 +584,14 @@ fn term_values<const N: usize>(
 
 /// Vectors a piece needs, kept across pieces so that a flight allocates them once.
 #[derive(Debug, Default)]
-struct Buffers {
+struct Buffers<const N: usize> {
     /// The armed height triggers: event index and height.
     heights: Vec<(usize, f64)>,
     /// Each quantity the peaks can track (0: load factor, `1 + i`: load `i`): whether it is
     /// tracked in this piece and its last two samples.
     tracked: Vec<Tracked>,
-    /// The refinements' evaluation: they use only its `out_of_atmosphere` flag, so it holds
-    /// no loads (no vectors).
-    scratch: Aux,
+    /// The refinements' evaluations in the current step.
+    evals: Evals<N>,
     /// The events to fire at one instant.
     fire_list: Vec<usize>,
 }
@@ -615,7 +662,7 @@ struct Sim<'a, const N: usize> {
     rows: Vec<Row>,
     next_output: f64,
     knots: Vec<f64>,
-    buf: Buffers,
+    buf: Buffers<N>,
     /// Dense-output samples per step (0: none) and the samples taken.
     sampling: usize,
     samples: Vec<Sample>,
@@ -1398,7 +1445,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         // The per-piece vectors reuse the flight's buffers (no allocation after the first piece).
         let mut b = std::mem::take(&mut self.buf);
         self.prepare_buffers(cfg, aux, &mut b);
-        let mut track = self.start_tracking(cfg, env, t_next, aux, &mut b.scratch);
+        let mut track = self.start_tracking(cfg, env, t_next, aux, &mut b.evals.aux);
         loop {
             if self.stats.steps + ode.work().steps >= m.solver.max_steps {
                 return Err(Error::StepLimit {
@@ -1447,7 +1494,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 (t_old, t_end),
                 (&y_end, aux),
                 last,
-                &mut b.scratch,
+                &mut b.evals,
             );
             if self.sampling > 0 {
                 self.sample_step(cfg, env, &b, &track, &dense, (t_old, &y_old), (t_end, &y_end));
@@ -1490,7 +1537,7 @@ impl<'a, const N: usize> Sim<'a, N> {
 
     /// Fill the piece's buffers: the armed height triggers and the tracked quantities with
     /// their first samples (from `aux`, the full evaluation at the piece's start).
-    fn prepare_buffers(&self, cfg: &Config, aux: &Aux, b: &mut Buffers) {
+    fn prepare_buffers(&self, cfg: &Config, aux: &Aux, b: &mut Buffers<N>) {
         b.heights.clear();
         b.heights
             .extend(self.events.iter().enumerate().filter_map(|(i, e)| {
@@ -1509,6 +1556,9 @@ impl<'a, const N: usize> Sim<'a, N> {
         for term in &cfg.terms {
             b.tracked[1 + term.chute].on = true;
         }
+        // Room for a step's refinements (a few tens of times), allocated once per flight.
+        b.evals.clear();
+        b.evals.points.reserve(48);
     }
 
     /// What the step loop of a piece starting now carries; counts the jerk's right limit at
@@ -1644,7 +1694,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        b: &mut Buffers,
+        b: &mut Buffers<N>,
         track: &mut PieceTrack<D, N>,
         dense: &D,
         (t_old, t_end): (f64, f64),
@@ -1653,6 +1703,7 @@ impl<'a, const N: usize> Sim<'a, N> {
     ) {
         let mass = cfg.mass;
         self.update_peaks(t_end, aux, mass);
+        b.evals.clear();
         let prev = track.prev_acc;
         let da2 = (aux.ax - prev[0]).powi(2) + (aux.ah - prev[1]).powi(2);
         let da2 = if N == PLANAR {
@@ -1674,11 +1725,11 @@ impl<'a, const N: usize> Sim<'a, N> {
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
                 let lo = steps.get(1).map_or(t_old, |d| d.span().0);
-                self.refine_sample(cfg, env, steps, q, lo, t_end, &mut b.scratch, mass);
+                self.refine_sample(cfg, env, steps, q, lo, t_end, &mut b.evals, mass);
             }
             // `c`, the left limit at the piece's end, rising into it.
             if last && is_local_max(c0, c, NONE) && c + spread(c0, c, NONE) >= self.running_peak(q) {
-                self.refine_sample(cfg, env, steps, q, t_old, t_end, &mut b.scratch, mass);
+                self.refine_sample(cfg, env, steps, q, t_old, t_end, &mut b.evals, mass);
             }
             b.tracked[q].hist = [c0, c];
         }
@@ -1697,7 +1748,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         (t_old, t_end): (f64, f64),
         (y_end, aux): (&[f64; N], &Aux),
         last: bool,
-        scratch: &mut Aux,
+        evals: &mut Evals<N>,
     ) {
         const NONE: f64 = f64::NEG_INFINITY;
         let (steps, t_piece, chord) = (&track.steps, track.t_piece, track.chord);
@@ -1705,11 +1756,11 @@ impl<'a, const N: usize> Sim<'a, N> {
         let piece_lo = |d: Option<&D>| d.map_or(t_old, |d| d.span().0);
         if is_local_max(ja, jb, chord) && jb + 2.0 * spread(ja, jb, chord) >= self.peak_jerk.value {
             let lo = piece_lo(steps.get(0).or(steps.get(1)));
-            self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
+            self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, evals);
         }
         if last {
             let f_end = derivative(y_end, aux);
-            let je = jerk_with(cfg, env, t_end, y_end, &f_end, t_piece, t_end, scratch);
+            let je = jerk_with(cfg, env, t_end, y_end, &f_end, t_piece, t_end, &mut evals.aux);
             if je > self.peak_jerk.value {
                 self.peak_jerk = Peak {
                     value: je,
@@ -1718,10 +1769,10 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
             if is_local_max(jb, chord, je) && chord + 2.0 * spread(jb, chord, je) >= self.peak_jerk.value {
                 let lo = piece_lo(steps.get(1));
-                self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
+                self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, evals);
             }
             if is_local_max(chord, je, NONE) && je + 2.0 * spread(chord, je, NONE) >= self.peak_jerk.value {
-                self.refine_jerk(cfg, env, steps, t_old, t_end, t_piece, scratch);
+                self.refine_jerk(cfg, env, steps, t_old, t_end, t_piece, evals);
             }
         }
         track.jhist = [jb, chord];
@@ -1734,7 +1785,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        b: &Buffers,
+        b: &Buffers<N>,
         track: &PieceTrack<D, N>,
         dense: &D,
         (t_old, y_old): (f64, &[f64; N]),
@@ -1833,7 +1884,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         q: usize,
         lo: f64,
         hi: f64,
-        scratch: &mut Aux,
+        evals: &mut Evals<N>,
         mass: f64,
     ) {
         if hi <= lo {
@@ -1841,7 +1892,10 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
         let steps = steps.newest_first();
         let (tq, vq) = ode::maximize(
-            |t| quantity_at(cfg, env, t, &state_at(&steps, t), q, scratch),
+            |t| {
+                let i = evals.at(cfg, env, &steps, t);
+                quantity_of::<N>(cfg, &evals.points[i].2, q)
+            },
             lo,
             hi,
             // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-4
@@ -1869,7 +1923,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         lo: f64,
         hi: f64,
         t_piece: f64,
-        scratch: &mut Aux,
+        evals: &mut Evals<N>,
     ) {
         if hi <= lo {
             return;
@@ -1877,7 +1931,13 @@ impl<'a, const N: usize> Sim<'a, N> {
         // The piece's own ends are evaluated by the caller, from the exact states there (the
         // interpolant's state at a root may sit on the other side of a wind-table knot).
         let steps = steps.newest_first();
-        let j = |t: f64| jerk_at(cfg, env, t, &state_at(&steps, t), t_piece, hi, scratch);
+        // [`jerk_at`] with the state and `f(t, y)` from the step's evaluations.
+        let j = |t: f64| {
+            let i = evals.at(cfg, env, &steps, t);
+            let (_, y, p) = &evals.points[i];
+            let (y, f) = (*y, flow(y, p));
+            jerk_with(cfg, env, t, &y, &f, t_piece, hi, &mut evals.aux)
+        };
         // 1e-3 of the window: the value is off by ~1e-6 relative (quadratic near a maximum).
         let best = ode::maximize(j, lo, hi, 1e-3 * (hi - lo), 60);
         if best.1 > self.peak_jerk.value {

@@ -53,9 +53,9 @@ fn owned_blocks(s: &Summary) -> u64 {
 /// What a flight allocates besides its summary, at most: the canopies' states, the events'
 /// states, the knots, the stages' attached canopies, the piece configuration's terms, the
 /// evaluation's loads and slack flags, the events firing at one instant, the tracked peak
-/// quantities, the armed height triggers and the active impulses (one vector each), plus
-/// [`varying`].
-const WORKING: u64 = 11;
+/// quantities, the refinements' evaluations in a step, the armed height triggers and the
+/// active impulses (one vector each), plus [`varying`].
+const WORKING: u64 = 12;
 
 /// The working state beyond [`WORKING`]: the stage records of each canopy that filled (one
 /// vector each; a reefed canopy's grows once past four stages, none here) and, with a wind
