@@ -528,14 +528,7 @@ impl<const N: usize> Evals<N> {
 /// `f(t, y)` from [`rhs_core`]'s point `p` at `(t, y)`: the derivative it wrote, component by
 /// component.
 fn flow<const N: usize>(y: &[f64; N], p: &Point) -> [f64; N] {
-    let mut f = [0.0; N];
-    f[..4].copy_from_slice(&[y[2], y[3], p.ax, p.ah]);
-    if N != PLANAR {
-        f[IY] = y[IVY];
-        f[IVY] = p.ay;
-        f[IS] = p.va;
-    }
-    f
+    rate(y, [p.ax, p.ah, p.ay], p.va)
 }
 
 /// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`, air
@@ -2423,12 +2416,18 @@ fn jerk_with<const N: usize>(
 
 /// `f(t, y)` from the evaluation `aux` at `(t, y)` (it holds the accelerations and `Va`).
 fn derivative<const N: usize>(y: &[f64; N], aux: &Aux) -> [f64; N] {
+    rate(y, [aux.ax, aux.ah, aux.ay], aux.air_speed)
+}
+
+/// `f(t, y)` of state `y` with accelerations `(ax, ah, ay)` and air speed `va`, as
+/// [`rhs_core`] writes it.
+fn rate<const N: usize>(y: &[f64; N], [ax, ah, ay]: [f64; 3], va: f64) -> [f64; N] {
     let mut f = [0.0; N];
-    f[..4].copy_from_slice(&[y[2], y[3], aux.ax, aux.ah]);
+    f[..4].copy_from_slice(&[y[2], y[3], ax, ah]);
     if N != PLANAR {
         f[IY] = y[IVY];
-        f[IVY] = aux.ay;
-        f[IS] = aux.air_speed;
+        f[IVY] = ay;
+        f[IS] = va;
     }
     f
 }
