@@ -467,26 +467,67 @@ fn load_factor<const N: usize>(p: &Point) -> f64 {
     }
 }
 
-/// One quantity the peaks track at `(t, y)`: the load factor (`q = 0`) or the load of
-/// parachute `q − 1` (a term of `cfg`); the same value as [`rhs`] leaves in `aux`, without
-/// the other loads.
-fn quantity_at<const N: usize>(
-    cfg: &Config,
-    env: &Env,
-    t: f64,
-    y: &[f64; N],
-    q: usize,
-    aux: &mut Aux,
-) -> f64 {
-    let mut dy = [0.0; N];
-    let p = rhs_core::<N>(cfg, env, t, y, &mut dy, aux, false);
+/// One quantity the peaks track at the evaluation `p` ([`rhs_core`]'s): the load factor
+/// (`q = 0`) or the load of parachute `q − 1` (a term of `cfg`); the same value as [`rhs`]
+/// leaves in `aux`, without the other loads.
+fn quantity_of<const N: usize>(cfg: &Config, p: &Point, q: usize) -> f64 {
     if q == 0 {
-        return load_factor::<N>(&p);
+        return load_factor::<N>(p);
     }
     cfg.terms
         .iter()
         .find(|term| term.chute == q - 1)
-        .map_or(0.0, |term| term_load::<N>(cfg, term, &p).max(0.0))
+        .map_or(0.0, |term| term_load::<N>(cfg, term, p).max(0.0))
+}
+
+/// The refinements' evaluations in the current step: each dense-output time evaluated, its
+/// state and [`rhs_core`]'s point there. The refinements of several quantities (and the
+/// jerk's) over the same step often probe the same times — a quantity rising into a piece's
+/// end sends Brent's method down the same golden sections for each — and a time is evaluated
+/// once: the same state and point as evaluating it again, bit for bit. Cleared at each step
+/// (the steps' ring changes).
+#[derive(Debug, Default)]
+struct Evals<const N: usize> {
+    /// The evaluation's by-products (only its `out_of_atmosphere` flag is set: no loads).
+    aux: Aux,
+    points: Vec<(f64, [f64; N], Point)>,
+    /// Where the next time is looked for first: after the last one found (a refinement
+    /// repeating an earlier one's times asks for them in the same order).
+    next: usize,
+}
+
+impl<const N: usize> Evals<N> {
+    /// Forget the last step's evaluations.
+    fn clear(&mut self) {
+        self.points.clear();
+        self.next = 0;
+    }
+
+    /// The index in `points` of the state at `t` on the dense output of `steps` and the
+    /// evaluation there.
+    fn at<D: Interpolant<N>>(&mut self, cfg: &Config, env: &Env, steps: &[Option<&D>; 3], t: f64) -> usize {
+        let same = |e: &(f64, [f64; N], Point)| e.0.to_bits() == t.to_bits();
+        let found = match self.points.get(self.next) {
+            Some(e) if same(e) => Some(self.next),
+            _ => self.points.iter().position(same),
+        };
+        if let Some(i) = found {
+            self.next = i + 1;
+            return i;
+        }
+        let y = state_at(steps, t);
+        let mut dy = [0.0; N];
+        let p = rhs_core::<N>(cfg, env, t, &y, &mut dy, &mut self.aux, false);
+        self.points.push((t, y, p));
+        self.next = self.points.len();
+        self.points.len() - 1
+    }
+}
+
+/// `f(t, y)` from [`rhs_core`]'s point `p` at `(t, y)`: the derivative it wrote, component by
+/// component.
+fn flow<const N: usize>(y: &[f64; N], p: &Point) -> [f64; N] {
+    rate(y, [p.ax, p.ah, p.ay], p.va)
 }
 
 /// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`, air
@@ -535,19 +576,25 @@ fn term_values<const N: usize>(
 
 /// Vectors a piece needs, kept across pieces so that a flight allocates them once.
 #[derive(Debug, Default)]
-struct Buffers {
+struct Buffers<const N: usize> {
     /// The armed height triggers: event index and height.
     heights: Vec<(usize, f64)>,
-    /// Which quantities the peaks track in this piece (0: load factor, `1 + i`: load `i`).
-    tracked: Vec<bool>,
-    /// Each quantity's last two samples.
-    hist: Vec<[f64; 2]>,
-    /// Each quantity's sample at the end of the current step.
-    end_samples: Vec<f64>,
-    /// The refinements' evaluation.
-    scratch: Aux,
+    /// Each quantity the peaks can track (0: load factor, `1 + i`: load `i`): whether it is
+    /// tracked in this piece and its last two samples.
+    tracked: Vec<Tracked>,
+    /// The refinements' evaluations in the current step.
+    evals: Evals<N>,
     /// The events to fire at one instant.
     fire_list: Vec<usize>,
+}
+
+/// One quantity the peaks can track ([`Buffers::tracked`]).
+#[derive(Debug, Clone, Copy)]
+struct Tracked {
+    /// Tracked in this piece (the load factor always; a load while its canopy is a term).
+    on: bool,
+    /// The last two samples (the older `−∞` at the piece's start).
+    hist: [f64; 2],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -597,8 +644,9 @@ struct Sim<'a, const N: usize> {
     events: Vec<EventState>,
     impulses: Vec<ActiveImpulse>,
     stages: Vec<Stage>,
-    /// The attached canopies of each stage.
-    stage_parts: Vec<Vec<StagePart>>,
+    /// The attached canopies of every stage, each with the index of its stage in `stages`
+    /// (in stage order: one vector for the flight).
+    stage_parts: Vec<(usize, StagePart)>,
     stats: ode::Stats,
     segments: usize,
     peak_n: Peak,
@@ -606,7 +654,7 @@ struct Sim<'a, const N: usize> {
     rows: Vec<Row>,
     next_output: f64,
     knots: Vec<f64>,
-    buf: Buffers,
+    buf: Buffers<N>,
     /// Dense-output samples per step (0: none) and the samples taken.
     sampling: usize,
     samples: Vec<Sample>,
@@ -637,8 +685,9 @@ impl<'a, const N: usize> Sim<'a, N> {
         y[1] = r.altitude;
         y[2] = r.speed * r.angle.cos();
         y[3] = r.speed * r.angle.sin();
-        let mut knots = m.wind.knots();
-        knots.extend(m.atmosphere.kinks());
+        // The atmosphere's kinks first: a calm flight's knots are that vector alone.
+        let mut knots = m.atmosphere.kinks();
+        knots.extend(m.wind.knots());
         knots.retain(|k| *k > 0.0);
         // Sorted, so that a step looks only at the knots between its end heights.
         knots.sort_by(f64::total_cmp);
@@ -660,6 +709,11 @@ impl<'a, const N: usize> Sim<'a, N> {
                 Trigger::After { .. } => EventState::default(),
             })
             .collect();
+        // A stage starts at the release and at each deploy, release and disreef (the
+        // vectors of the stages are sized once).
+        let stages = 1
+            + m.events.iter().map(|e| e.actions.len()).sum::<usize>()
+            + m.parachutes.iter().map(|p| p.reefing.len()).sum::<usize>();
         Self {
             m,
             opts,
@@ -669,8 +723,8 @@ impl<'a, const N: usize> Sim<'a, N> {
             track,
             events,
             impulses: Vec::new(),
-            stages: Vec::new(),
-            stage_parts: Vec::new(),
+            stages: Vec::with_capacity(stages),
+            stage_parts: Vec::with_capacity(stages * m.parachutes.len()),
             stats: ode::Stats::default(),
             segments: 0,
             peak_n: Peak {
@@ -1017,8 +1071,17 @@ impl<'a, const N: usize> Sim<'a, N> {
     /// Start a new stage if the configuration changed now (merging changes at one instant).
     fn note_stage(&mut self) {
         let m = self.m;
+        // A change at the instant the last stage started replaces it (and its parts).
+        let replace = self.stages.last().is_some_and(|last| last.start_time == self.t);
+        let index = if replace {
+            self.stages.len() - 1
+        } else {
+            self.stages.len()
+        };
+        if replace {
+            self.stage_parts.retain(|(k, _)| *k != index);
+        }
         // The attached canopies; the words are written at the end.
-        let mut parts = Vec::new();
         let mut mass = m.store.mass;
         let mut cds = m.store.cd * m.store.area;
         for (i, (c, p)) in self.chutes.iter().zip(&m.parachutes).enumerate() {
@@ -1032,11 +1095,14 @@ impl<'a, const N: usize> Sim<'a, N> {
             if deployed {
                 cds += p.count * p.full_drag_area() * ratio;
             }
-            parts.push(StagePart {
-                chute: i,
-                deployed,
-                reefed: (ratio < 1.0).then_some(ratio),
-            });
+            self.stage_parts.push((
+                index,
+                StagePart {
+                    chute: i,
+                    deployed,
+                    reefed: (ratio < 1.0).then_some(ratio),
+                },
+            ));
         }
         let vt = |h: f64| {
             let rho = m.atmosphere.density(h).map(|d| d.0).unwrap_or(f64::NAN);
@@ -1054,28 +1120,36 @@ impl<'a, const N: usize> Sim<'a, N> {
             terminal_velocity_at_start: vt(self.y[1]),
         };
         if let Some(last) = self.stages.last_mut() {
-            if last.start_time == self.t {
+            if replace {
                 let number = last.number;
                 *last = Stage { number, ..stage };
-                if let Some(lp) = self.stage_parts.last_mut() {
-                    *lp = parts;
-                }
                 return;
             }
             last.end_time = self.t;
         }
         self.stages.push(stage);
-        self.stage_parts.push(parts);
     }
 
     /// "pilot (deployed) + drag (packed) + store" for each stage; "drag (reefed 0.1)"; a
     /// cluster "3 × main (deployed)". One string per stage, written in place.
     fn describe_stages(&mut self) {
         use std::fmt::Write as _;
-        for (st, parts) in self.stages.iter_mut().zip(&self.stage_parts) {
+        for (k, st) in self.stages.iter_mut().enumerate() {
+            let parts = || {
+                self.stage_parts
+                    .iter()
+                    .filter(|(s, _)| *s == k)
+                    .map(|(_, part)| part)
+            };
             let words = &mut st.configuration;
             words.clear();
-            for part in parts {
+            // Room for the words (a name, a count and a ratio each), so the string is
+            // allocated once.
+            let room: usize = parts()
+                .map(|part| self.m.parachutes[part.chute].name.len() + 48)
+                .sum();
+            words.reserve(room + "store".len());
+            for part in parts() {
                 let p = &self.m.parachutes[part.chute];
                 if p.count > 1.0 {
                     let _ = write!(words, "{} × ", p.count);
@@ -1148,7 +1222,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             max_steps: m.solver.max_steps,
             ..Settings::default()
         };
-        self.note_stage();
+        // The first stage: the configuration once the events at the release have fired.
         self.apply_instant(None, None)?;
         self.note_stage();
         // The labels of the trajectory's event rows (none without a trajectory).
@@ -1369,7 +1443,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         // The per-piece vectors reuse the flight's buffers (no allocation after the first piece).
         let mut b = std::mem::take(&mut self.buf);
         self.prepare_buffers(cfg, aux, &mut b);
-        let mut track = self.start_tracking(cfg, env, t_next, aux, &mut b.scratch);
+        let mut track = self.start_tracking(cfg, env, t_next, aux, &mut b.evals.aux);
         let grading = self.graded_start(settings.rtol);
         loop {
             if self.stats.steps + ode.work().steps >= m.solver.max_steps {
@@ -1412,7 +1486,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 None => (t_new, y_new, (t_new >= t_next).then_some(Stop::Breakpoint)),
             };
             let last = stop.is_some();
-            self.step_peaks(cfg, env, &mut b, &mut track, dense, (t_old, t_end), last, aux);
+            self.step_peaks(cfg, env, &mut b, &mut track, &dense, (t_old, t_end), last, aux);
             self.step_jerk(
                 cfg,
                 env,
@@ -1420,7 +1494,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                 (t_old, t_end),
                 (&y_end, aux),
                 last,
-                &mut b.scratch,
+                &mut b.evals,
             );
             if self.sampling > 0 {
                 self.sample_step(cfg, env, &b, &track, &dense, (t_old, &y_old), (t_end, &y_end));
@@ -1486,10 +1560,9 @@ impl<'a, const N: usize> Sim<'a, N> {
         Ok(ode)
     }
 
-    /// Fill the piece's buffers: the armed height triggers, the tracked quantities with
-    /// their first samples (from `aux`, the full evaluation at the piece's start) and the
-    /// scratch evaluation.
-    fn prepare_buffers(&self, cfg: &Config, aux: &Aux, b: &mut Buffers) {
+    /// Fill the piece's buffers: the armed height triggers and the tracked quantities with
+    /// their first samples (from `aux`, the full evaluation at the piece's start).
+    fn prepare_buffers(&self, cfg: &Config, aux: &Aux, b: &mut Buffers<N>) {
         b.heights.clear();
         b.heights
             .extend(self.events.iter().enumerate().filter_map(|(i, e)| {
@@ -1501,19 +1574,16 @@ impl<'a, const N: usize> Sim<'a, N> {
             }));
         let nq = 1 + self.m.parachutes.len();
         b.tracked.clear();
-        b.tracked.resize(nq, false);
-        b.tracked[0] = true;
+        b.tracked.extend((0..nq).map(|q| Tracked {
+            on: q == 0,
+            hist: [f64::NEG_INFINITY, tracked_sample(aux, q)],
+        }));
         for term in &cfg.terms {
-            b.tracked[1 + term.chute] = true;
+            b.tracked[1 + term.chute].on = true;
         }
-        b.hist.clear();
-        b.hist
-            .extend((0..nq).map(|q| [f64::NEG_INFINITY, tracked_sample(aux, q)]));
-        b.end_samples.clear();
-        b.end_samples.resize(nq, 0.0);
-        if b.scratch.loads.len() != self.m.parachutes.len() {
-            b.scratch = self.new_aux();
-        }
+        // Room for a step's refinements (a few tens of times), allocated once per flight.
+        b.evals.clear();
+        b.evals.points.reserve(48);
     }
 
     /// What the step loop of a piece starting now carries; counts the jerk's right limit at
@@ -1621,19 +1691,21 @@ impl<'a, const N: usize> Sim<'a, N> {
                 );
             }
         }
-        for (on, threshold, why) in [
-            (track.awaiting_air, AIRFLOW_START, Stop::Airflow),
-            (track.retro, track.stall, Stop::Stall),
-        ] {
-            if on {
-                consider(
-                    va(y_old) - threshold,
-                    va(y_new) - threshold,
-                    &|t| va(&dense.at(t)) - threshold,
-                    why,
-                    f64::NAN,
-                );
-            }
+        // The airflow and stall thresholds, in that order (most pieces have neither).
+        let mut speed = |threshold: f64, why: Stop| {
+            consider(
+                va(y_old) - threshold,
+                va(y_new) - threshold,
+                &|t| va(&dense.at(t)) - threshold,
+                why,
+                f64::NAN,
+            );
+        };
+        if track.awaiting_air {
+            speed(AIRFLOW_START, Stop::Airflow);
+        }
+        if track.retro {
+            speed(track.stall, Stop::Stall);
         }
         root
     }
@@ -1647,18 +1719,16 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        b: &mut Buffers,
+        b: &mut Buffers<N>,
         track: &mut PieceTrack<D, N>,
-        dense: D,
+        dense: &D,
         (t_old, t_end): (f64, f64),
         last: bool,
         aux: &Aux,
     ) {
         let mass = cfg.mass;
         self.update_peaks(t_end, aux, mass);
-        for (q, es) in b.end_samples.iter_mut().enumerate() {
-            *es = tracked_sample(aux, q);
-        }
+        b.evals.clear();
         let prev = track.prev_acc;
         let da2 = (aux.ax - prev[0]).powi(2) + (aux.ah - prev[1]).powi(2);
         let da2 = if N == PLANAR {
@@ -1669,24 +1739,24 @@ impl<'a, const N: usize> Sim<'a, N> {
         track.chord = da2.sqrt() / (t_end - t_old).max(1e-300);
         track.prev_acc = [aux.ax, aux.ah, aux.ay];
         let steps = &mut track.steps;
-        steps.push(dense);
+        steps.push(*dense);
         const NONE: f64 = f64::NEG_INFINITY;
         for q in 0..b.tracked.len() {
-            if !b.tracked[q] {
+            if !b.tracked[q].on {
                 continue;
             }
-            let [a, c0] = b.hist[q];
-            let c = b.end_samples[q];
+            let [a, c0] = b.tracked[q].hist;
+            let c = tracked_sample(aux, q);
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
                 let lo = steps.get(1).map_or(t_old, |d| d.span().0);
-                self.refine_sample(cfg, env, steps, q, lo, t_end, &mut b.scratch, mass);
+                self.refine_sample(cfg, env, steps, q, lo, t_end, &mut b.evals, mass);
             }
             // `c`, the left limit at the piece's end, rising into it.
             if last && is_local_max(c0, c, NONE) && c + spread(c0, c, NONE) >= self.running_peak(q) {
-                self.refine_sample(cfg, env, steps, q, t_old, t_end, &mut b.scratch, mass);
+                self.refine_sample(cfg, env, steps, q, t_old, t_end, &mut b.evals, mass);
             }
-            b.hist[q] = [c0, c];
+            b.tracked[q].hist = [c0, c];
         }
     }
 
@@ -1703,7 +1773,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         (t_old, t_end): (f64, f64),
         (y_end, aux): (&[f64; N], &Aux),
         last: bool,
-        scratch: &mut Aux,
+        evals: &mut Evals<N>,
     ) {
         const NONE: f64 = f64::NEG_INFINITY;
         let (steps, t_piece, chord) = (&track.steps, track.t_piece, track.chord);
@@ -1711,11 +1781,11 @@ impl<'a, const N: usize> Sim<'a, N> {
         let piece_lo = |d: Option<&D>| d.map_or(t_old, |d| d.span().0);
         if is_local_max(ja, jb, chord) && jb + 2.0 * spread(ja, jb, chord) >= self.peak_jerk.value {
             let lo = piece_lo(steps.get(0).or(steps.get(1)));
-            self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
+            self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, evals);
         }
         if last {
             let f_end = derivative(y_end, aux);
-            let je = jerk_with(cfg, env, t_end, y_end, &f_end, t_piece, t_end, scratch);
+            let je = jerk_with(cfg, env, t_end, y_end, &f_end, t_piece, t_end, &mut evals.aux);
             if je > self.peak_jerk.value {
                 self.peak_jerk = Peak {
                     value: je,
@@ -1724,10 +1794,10 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
             if is_local_max(jb, chord, je) && chord + 2.0 * spread(jb, chord, je) >= self.peak_jerk.value {
                 let lo = piece_lo(steps.get(1));
-                self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, scratch);
+                self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, evals);
             }
             if is_local_max(chord, je, NONE) && je + 2.0 * spread(chord, je, NONE) >= self.peak_jerk.value {
-                self.refine_jerk(cfg, env, steps, t_old, t_end, t_piece, scratch);
+                self.refine_jerk(cfg, env, steps, t_old, t_end, t_piece, evals);
             }
         }
         track.jhist = [jb, chord];
@@ -1740,7 +1810,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        b: &Buffers,
+        b: &Buffers<N>,
         track: &PieceTrack<D, N>,
         dense: &D,
         (t_old, y_old): (f64, &[f64; N]),
@@ -1762,7 +1832,13 @@ impl<'a, const N: usize> Sim<'a, N> {
             let mut dy = [0.0; N];
             rhs(cfg, env, t, &y, &mut dy, &mut scratch);
             let loads = (0..self.m.parachutes.len())
-                .map(|i| if b.tracked[1 + i] { scratch.loads[i] } else { 0.0 })
+                .map(|i| {
+                    if b.tracked[1 + i].on {
+                        scratch.loads[i]
+                    } else {
+                        0.0
+                    }
+                })
                 .collect();
             let load_factor = scratch.load_factor;
             let jerk = jerk_at(cfg, env, t, &y, track.t_piece, t_end, &mut scratch);
@@ -1833,7 +1909,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         q: usize,
         lo: f64,
         hi: f64,
-        scratch: &mut Aux,
+        evals: &mut Evals<N>,
         mass: f64,
     ) {
         if hi <= lo {
@@ -1841,7 +1917,10 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
         let steps = steps.newest_first();
         let (tq, vq) = ode::maximize(
-            |t| quantity_at(cfg, env, t, &state_at(&steps, t), q, scratch),
+            |t| {
+                let i = evals.at(cfg, env, &steps, t);
+                quantity_of::<N>(cfg, &evals.points[i].2, q)
+            },
             lo,
             hi,
             // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-4
@@ -1869,7 +1948,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         lo: f64,
         hi: f64,
         t_piece: f64,
-        scratch: &mut Aux,
+        evals: &mut Evals<N>,
     ) {
         if hi <= lo {
             return;
@@ -1877,7 +1956,13 @@ impl<'a, const N: usize> Sim<'a, N> {
         // The piece's own ends are evaluated by the caller, from the exact states there (the
         // interpolant's state at a root may sit on the other side of a wind-table knot).
         let steps = steps.newest_first();
-        let j = |t: f64| jerk_at(cfg, env, t, &state_at(&steps, t), t_piece, hi, scratch);
+        // [`jerk_at`] with the state and `f(t, y)` from the step's evaluations.
+        let j = |t: f64| {
+            let i = evals.at(cfg, env, &steps, t);
+            let (_, y, p) = &evals.points[i];
+            let (y, f) = (*y, flow(y, p));
+            jerk_with(cfg, env, t, &y, &f, t_piece, hi, &mut evals.aux)
+        };
         // 1e-3 of the window: the value is off by ~1e-6 relative (quadratic near a maximum).
         let best = ode::maximize(j, lo, hi, 1e-3 * (hi - lo), 60);
         if best.1 > self.peak_jerk.value {
@@ -2424,12 +2509,18 @@ fn jerk_with<const N: usize>(
 
 /// `f(t, y)` from the evaluation `aux` at `(t, y)` (it holds the accelerations and `Va`).
 fn derivative<const N: usize>(y: &[f64; N], aux: &Aux) -> [f64; N] {
+    rate(y, [aux.ax, aux.ah, aux.ay], aux.air_speed)
+}
+
+/// `f(t, y)` of state `y` with accelerations `(ax, ah, ay)` and air speed `va`, as
+/// [`rhs_core`] writes it.
+fn rate<const N: usize>(y: &[f64; N], [ax, ah, ay]: [f64; 3], va: f64) -> [f64; N] {
     let mut f = [0.0; N];
-    f[..4].copy_from_slice(&[y[2], y[3], aux.ax, aux.ah]);
+    f[..4].copy_from_slice(&[y[2], y[3], ax, ah]);
     if N != PLANAR {
         f[IY] = y[IVY];
-        f[IVY] = aux.ay;
-        f[IS] = aux.air_speed;
+        f[IVY] = ay;
+        f[IS] = va;
     }
     f
 }
