@@ -48,29 +48,23 @@ impl Atmosphere {
     /// `None` above the model's top.
     #[inline]
     pub fn density(&self, h: f64) -> Option<(f64, f64)> {
+        self.air().density(h)
+    }
+
+    /// The atmosphere resolved for repeated evaluation ([`Air`]): for the ISA, the pressure
+    /// table's reference is taken here, once, not at every [`Air::density`].
+    #[inline]
+    pub(crate) fn air(&self) -> Air {
         match *self {
-            Self::Constant { density } => Some((density, 0.0)),
+            Self::Constant { density } => Air::Constant { density },
             Self::Isa {
                 ground_elevation,
                 temperature_offset,
-                ..
-            } => {
-                let z = h + ground_elevation;
-                if z > Z_TOP {
-                    return None;
-                }
-                let (t_std, lapse) = if z <= Z_TROPOPAUSE {
-                    (T0 - LAPSE * z, LAPSE)
-                } else {
-                    (T0 - LAPSE * Z_TROPOPAUSE, 0.0)
-                };
-                let p = standard_pressure(z);
-                let inv_t = 1.0 / (t_std + temperature_offset);
-                let rho = p * inv_t * (1.0 / R_AIR);
-                // dp/dz = −g p/(R T_std) (standard pressure law); dT/dz = −L below 11 km.
-                let drho = rho * (lapse * inv_t - (G / R_AIR) / t_std);
-                Some((rho, drho))
-            }
+            } => Air::Isa {
+                ground_elevation,
+                temperature_offset,
+                table: pressure_table(),
+            },
         }
     }
 
@@ -160,6 +154,52 @@ impl Atmosphere {
     }
 }
 
+/// An [`Atmosphere`] resolved for the right-hand side (built once per piece): the same
+/// density law, with the ISA's pressure table at hand (no `OnceLock` access per evaluation).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Air {
+    Isa {
+        ground_elevation: f64,
+        temperature_offset: f64,
+        table: &'static PressureTable,
+    },
+    Constant {
+        density: f64,
+    },
+}
+
+impl Air {
+    /// [`Atmosphere::density`]: density (kg/m³) and dρ/dh (kg/m⁴) at height `h` above
+    /// ground, `None` above the model's top.
+    #[inline(always)]
+    pub(crate) fn density(&self, h: f64) -> Option<(f64, f64)> {
+        match *self {
+            Self::Constant { density } => Some((density, 0.0)),
+            Self::Isa {
+                ground_elevation,
+                temperature_offset,
+                table,
+            } => {
+                let z = h + ground_elevation;
+                if z > Z_TOP {
+                    return None;
+                }
+                let (t_std, lapse) = if z <= Z_TROPOPAUSE {
+                    (T0 - LAPSE * z, LAPSE)
+                } else {
+                    (T0 - LAPSE * Z_TROPOPAUSE, 0.0)
+                };
+                let p = pressure_in(table, z);
+                let inv_t = 1.0 / (t_std + temperature_offset);
+                let rho = p * inv_t * (1.0 / R_AIR);
+                // dp/dz = −g p/(R T_std) (standard pressure law); dT/dz = −L below 11 km.
+                let drho = rho * (lapse * inv_t - (G / R_AIR) / t_std);
+                Some((rho, drho))
+            }
+        }
+    }
+}
+
 /// The standard pressure law in closed form (Pa) at `z` m above sea level: troposphere
 /// `p0 (T_std/T0)^(g/(R L))`, isothermal layer `p11 exp(−g (z − 11 km)/(R T11))`.
 #[cold]
@@ -181,10 +221,12 @@ const TABLE_DZ: f64 = 10.0;
 const TABLE_N: usize = ((Z_TOP - TABLE_Z0) / TABLE_DZ) as usize + 1;
 
 /// Per 10 m interval, the cubic `p(u) = c0 + u (c1 + u (c2 + u c3))`, `u ∈ [0, 1)`, that
-/// interpolates the exact pressure and its slope at both ends (cubic Hermite), computed once
-/// from the closed form.
-fn pressure_table() -> &'static [[f64; 4]] {
-    static TABLE: std::sync::OnceLock<Vec<[f64; 4]>> = std::sync::OnceLock::new();
+/// interpolates the exact pressure and its slope at both ends (cubic Hermite).
+pub(crate) type PressureTable = [[f64; 4]; TABLE_N - 1];
+
+/// The [`PressureTable`], computed once from the closed form.
+fn pressure_table() -> &'static PressureTable {
+    static TABLE: std::sync::OnceLock<Box<PressureTable>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         let knot = |i: usize| {
             let z = TABLE_Z0 + TABLE_DZ * i as f64;
@@ -197,12 +239,13 @@ fn pressure_table() -> &'static [[f64; 4]] {
             // Slope per unit of u (one interval): dp/dz · Δz, dp/dz = −g p/(R T_std).
             (p, -G * p / (R_AIR * t_std) * TABLE_DZ)
         };
-        (0..TABLE_N - 1)
+        let rows: Box<[[f64; 4]]> = (0..TABLE_N - 1)
             .map(|i| {
                 let ((p0, d0), (p1, d1)) = (knot(i), knot(i + 1));
                 [p0, d0, 3.0 * (p1 - p0) - 2.0 * d0 - d1, 2.0 * (p0 - p1) + d0 + d1]
             })
-            .collect()
+            .collect();
+        rows.try_into().expect("one row per interval")
     })
 }
 
@@ -215,14 +258,21 @@ fn pressure_table() -> &'static [[f64; 4]] {
 /// at a fraction of the cost of `powf`.
 #[inline]
 pub fn standard_pressure(z: f64) -> f64 {
+    pressure_in(pressure_table(), z)
+}
+
+/// [`standard_pressure`] with the table at hand.
+#[inline(always)]
+fn pressure_in(table: &PressureTable, z: f64) -> f64 {
     let s = (z - TABLE_Z0) * (1.0 / TABLE_DZ);
     if !(0.0..(TABLE_N - 1) as f64).contains(&s) {
         return standard_pressure_exact(z);
     }
-    // In range, so the (saturating) conversion is exact truncation; i32 converts cheaply.
-    let i = s as i32 as usize;
-    let u = s - i as f64;
-    match pressure_table().get(i) {
+    // In range, so the (saturating) conversion is exact truncation; i32 converts cheaply,
+    // both ways.
+    let i = s as i32;
+    let u = s - f64::from(i);
+    match table.get(i as usize) {
         Some(&[c0, c1, c2, c3]) => c0 + u * (c1 + u * (c2 + u * c3)),
         None => standard_pressure_exact(z),
     }

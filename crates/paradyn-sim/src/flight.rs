@@ -6,7 +6,7 @@
 //! impulse ends) → freeze the configuration → integrate to the next breakpoint or the first
 //! root (ground, height trigger, wind-table knot, tropopause) → repeat. Each piece has a smooth
 //! right-hand side, so the Runge–Kutta error control and its dense output stay accurate.
-use crate::atmosphere::{Atmosphere, Z_TOP};
+use crate::atmosphere::{Air, Atmosphere, Z_TOP};
 use crate::canopy::{Canopy, Phase};
 use crate::dop853::Dop853;
 use crate::error::{Error, Result};
@@ -171,6 +171,8 @@ struct Aux {
 
 struct Env<'a> {
     atm: &'a Atmosphere,
+    /// `atm` resolved for the right-hand side.
+    air: Air,
     /// The model-1 profile (planar flights).
     wind: &'a Wind,
     /// The profile in the track frame (3-D flights).
@@ -341,14 +343,14 @@ fn rhs_core<const N: usize>(
     nan_above_top: bool,
 ) -> Point {
     let (h, vx, vh) = (y[1], y[2], y[3]);
-    let (rho, drho) = match env.atm.density(h) {
+    let (rho, drho) = match env.air.density(h) {
         Some(d) => d,
         None => {
             aux.out_of_atmosphere = true;
             if nan_above_top {
                 (f64::NAN, f64::NAN)
             } else {
-                env.atm
+                env.air
                     .density(Z_TOP - env.atm.ground_elevation())
                     .unwrap_or((1e-3, 0.0))
             }
@@ -696,6 +698,7 @@ impl<'a, const N: usize> Sim<'a, N> {
     fn env(&self) -> Env<'a> {
         Env {
             atm: &self.m.atmosphere,
+            air: self.m.atmosphere.air(),
             wind: &self.m.wind,
             track: self.track,
             calm: self.m.wind.is_calm(),
