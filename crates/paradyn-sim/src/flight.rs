@@ -142,13 +142,57 @@ impl FullStage {
 #[derive(Debug, Clone, Default)]
 struct Config {
     mass: f64,
-    inv_mass: f64,
+    /// The weight `m·g`.
+    weight: f64,
     cds_store: f64,
     terms: Vec<Term>,
-    /// Σ F cos δ (along û) and −Σ F sin δ (along n̂) of the active impulses.
+    /// How [`rhs_core`] sums `terms`.
+    sum: Sum,
+    /// Σ F cos δ (along û) of the active impulses, and the acceleration `−Σ F sin δ / m`
+    /// (along n̂).
     thrust_par: f64,
-    thrust_perp: f64,
+    thrust_perp_accel: f64,
     rate_term: bool,
+}
+
+/// How [`rhs_core`] sums the piece's terms, chosen once per piece: the same operations in the
+/// same order as the loop over [`Config::terms`] (so the same numbers), with what is
+/// constant over the piece done once and no loop for the common single term.
+#[derive(Debug, Clone, Copy, Default)]
+enum Sum {
+    /// No term: the store's drag area alone, no added mass.
+    #[default]
+    Store,
+    /// One full stage (`count` canopies): `cds` is the total drag area
+    /// `(CdS)_s + N·(CdS)`, the others are [`Term::k`] and [`FullStage`]'s `c32`, `zero`.
+    OneFull {
+        cds: f64,
+        count: f64,
+        k: f64,
+        c32: f64,
+        zero: f64,
+    },
+    /// One stage filling.
+    OneFilling(Term),
+    /// Any other: the loop over the terms.
+    Terms,
+}
+
+impl Sum {
+    fn of(cds_store: f64, terms: &[Term]) -> Self {
+        match terms {
+            [] => Self::Store,
+            [t] if t.filling.is_none() => Self::OneFull {
+                cds: cds_store + t.count * t.full.cds,
+                count: t.count,
+                k: t.k,
+                c32: t.full.c32,
+                zero: t.full.zero,
+            },
+            [t] => Self::OneFilling(*t),
+            _ => Self::Terms,
+        }
+    }
 }
 
 /// Everything evaluated with the right-hand side at one point.
@@ -356,9 +400,17 @@ fn rhs_core<const N: usize>(
             }
         }
     };
-    let (w, dwdh) = wind_at::<N>(env, h);
-    let ux = vx - w[0];
-    let uy = if N == PLANAR { 0.0 } else { y[IVY] - w[1] };
+    // Calm: `w = 0`, `dw/dh = 0`, and `ẇ` is not formed. `v − 0` is `v` exactly, and adding
+    // the zero `m_a·ẇ·û` leaves `along` as it is: `along` is never −0 (its first operand,
+    // the thrust sum, starts from +0, and a difference is −0 only from a −0 minuend).
+    let (ux, uy, wind_rate) = if env.calm {
+        (vx, if N == PLANAR { 0.0 } else { y[IVY] }, None)
+    } else {
+        let (w, dwdh) = wind_at::<N>(env, h);
+        let uy = if N == PLANAR { 0.0 } else { y[IVY] - w[1] };
+        // ẇ = (dw/dh)·vh.
+        (vx - w[0], uy, Some((dwdh[0] * vh, dwdh[1] * vh)))
+    };
     let uh = vh;
     let va = if N == PLANAR {
         (ux * ux + uh * uh).sqrt()
@@ -375,27 +427,45 @@ fn rhs_core<const N: usize>(
     };
     let [nx, ny, nh] = normal(ex, ey, eh);
     let path = if N == PLANAR { 0.0 } else { y[IS] };
-    let mut cds = cfg.cds_store;
-    let mut ma = 0.0;
-    let mut mdot = 0.0;
-    for term in &cfg.terms {
-        let (cdsi, ma_i, mdot_i) = term_values::<N>(term, t, path, va, rho, drho, vh);
-        cds += term.count * cdsi;
-        ma += term.count * ma_i;
-        mdot += term.count * mdot_i;
-    }
+    let (cds, ma, mdot) = match &cfg.sum {
+        Sum::Store => (cfg.cds_store, 0.0, 0.0),
+        &Sum::OneFull {
+            cds,
+            count,
+            k,
+            c32,
+            zero,
+        } => {
+            // [`term_values`]' full stage, summed as the loop does.
+            let (ma_i, mdot_i) = (k * rho * c32, k * (drho * vh * c32 + zero));
+            (cds, 0.0 + count * ma_i, 0.0 + count * mdot_i)
+        }
+        Sum::OneFilling(term) => {
+            let mut acc = (cfg.cds_store, 0.0, 0.0);
+            add_term::<N>(&mut acc, term, t, path, va, rho, drho, vh);
+            acc
+        }
+        Sum::Terms => {
+            let mut acc = (cfg.cds_store, 0.0, 0.0);
+            for term in &cfg.terms {
+                add_term::<N>(&mut acc, term, t, path, va, rho, drho, vh);
+            }
+            acc
+        }
+    };
     let q = 0.5 * rho * va * va;
     let drag = q * cds;
-    // ẇ = (dw/dh)·vh and ẇ·û.
-    let (wdx, wdy) = (dwdh[0] * vh, dwdh[1] * vh);
     let rate = if cfg.rate_term { mdot * va } else { 0.0 };
     let m = cfg.mass;
-    let mut along = cfg.thrust_par - drag - m * G * eh - rate + ma * wdx * ex;
-    if N != PLANAR {
-        along += ma * wdy * ey;
+    let mut along = cfg.thrust_par - drag - cfg.weight * eh - rate;
+    if let Some((wdx, wdy)) = wind_rate {
+        along += ma * wdx * ex;
+        if N != PLANAR {
+            along += ma * wdy * ey;
+        }
     }
     let a_par = along / (m + ma);
-    let a_perp = cfg.thrust_perp * cfg.inv_mass - G * nh;
+    let a_perp = cfg.thrust_perp_accel - G * nh;
     let ax = a_par * ex + a_perp * nx;
     let ah = a_par * eh + a_perp * nh;
     let ay = a_par * ey + a_perp * ny;
@@ -408,6 +478,8 @@ fn rhs_core<const N: usize>(
         dy[IVY] = ay;
         dy[IS] = va;
     }
+    // ẇ·û (calm: the zero `(0·vh)·û`, as the profile's zero slope gives).
+    let (wdx, wdy) = wind_rate.unwrap_or((0.0 * vh, 0.0 * vh));
     let wdot_u = if N == PLANAR {
         wdx * ex
     } else {
@@ -490,6 +562,25 @@ fn quantity_at<const N: usize>(
         .iter()
         .find(|term| term.chute == q - 1)
         .map_or(0.0, |term| term_load::<N>(cfg, term, &p).max(0.0))
+}
+
+/// Adds one term's `N·(CdS)_i`, `N·m_a,i`, `N·ṁ_a,i` to `acc` (drag area, added mass, rate).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add_term<const N: usize>(
+    acc: &mut (f64, f64, f64),
+    term: &Term,
+    t: f64,
+    path: f64,
+    va: f64,
+    rho: f64,
+    drho: f64,
+    vh: f64,
+) {
+    let (cdsi, ma_i, mdot_i) = term_values::<N>(term, t, path, va, rho, drho, vh);
+    acc.0 += term.count * cdsi;
+    acc.1 += term.count * ma_i;
+    acc.2 += term.count * mdot_i;
 }
 
 /// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`, air
@@ -773,10 +864,11 @@ impl<'a, const N: usize> Sim<'a, N> {
             thrust_perp -= imp.force * imp.angle.sin();
         }
         cfg.mass = mass;
-        cfg.inv_mass = 1.0 / mass;
+        cfg.weight = mass * G;
         cfg.cds_store = m.store.cd * m.store.area;
+        cfg.sum = Sum::of(cfg.cds_store, &cfg.terms);
         cfg.thrust_par = thrust_par;
-        cfg.thrust_perp = thrust_perp;
+        cfg.thrust_perp_accel = thrust_perp * (1.0 / mass);
         cfg.rate_term = m.added_mass_rate_term;
     }
 
