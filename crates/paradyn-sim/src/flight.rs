@@ -163,12 +163,13 @@ enum Sum {
     /// No term: the store's drag area alone, no added mass.
     #[default]
     Store,
-    /// One full stage (`count` canopies): `cds` is the total drag area
-    /// `(CdS)_s + N·(CdS)`, the others are [`Term::k`] and [`FullStage`]'s `c32`, `zero`.
+    /// One full stage (`count` canopies): `total` is the drag area `(CdS)_s + N·(CdS)`,
+    /// the others are [`Term::k`] and [`FullStage`]'s `cds`, `c32`, `zero`.
     OneFull {
-        cds: f64,
+        total: f64,
         count: f64,
         k: f64,
+        cds: f64,
         c32: f64,
         zero: f64,
     },
@@ -183,9 +184,10 @@ impl Sum {
         match terms {
             [] => Self::Store,
             [t] if t.filling.is_none() => Self::OneFull {
-                cds: cds_store + t.count * t.full.cds,
+                total: cds_store + t.count * t.full.cds,
                 count: t.count,
                 k: t.k,
+                cds: t.full.cds,
                 c32: t.full.c32,
                 zero: t.full.zero,
             },
@@ -369,6 +371,9 @@ struct Point {
     ax: f64,
     ay: f64,
     ah: f64,
+    /// [`term_values`] of the piece's single term (a [`Sum::OneFull`] or
+    /// [`Sum::OneFilling`] piece), computed with the derivative.
+    one: (f64, f64, f64),
 }
 
 /// `(ẋ, ḣ, v̇x, v̇h)` of the planar state, `(ẋ, ḣ, v̇x, v̇h, ẏ, v̇y, σ̇)` of the 3-D one. For the
@@ -427,28 +432,33 @@ fn rhs_core<const N: usize>(
     };
     let [nx, ny, nh] = normal(ex, ey, eh);
     let path = if N == PLANAR { 0.0 } else { y[IS] };
+    // The single term's values are kept for its load ([`Point::one`]).
+    let mut one = (0.0, 0.0, 0.0);
     let (cds, ma, mdot) = match &cfg.sum {
         Sum::Store => (cfg.cds_store, 0.0, 0.0),
         &Sum::OneFull {
-            cds,
+            total,
             count,
             k,
+            cds,
             c32,
             zero,
         } => {
             // [`term_values`]' full stage, summed as the loop does.
-            let (ma_i, mdot_i) = (k * rho * c32, k * (drho * vh * c32 + zero));
-            (cds, 0.0 + count * ma_i, 0.0 + count * mdot_i)
+            one = (cds, k * rho * c32, k * (drho * vh * c32 + zero));
+            (total, 0.0 + count * one.1, 0.0 + count * one.2)
         }
         Sum::OneFilling(term) => {
+            one = term_values::<N>(term, t, path, va, rho, drho, vh);
             let mut acc = (cfg.cds_store, 0.0, 0.0);
-            add_term::<N>(&mut acc, term, t, path, va, rho, drho, vh);
+            add_term(&mut acc, term.count, one);
             acc
         }
         Sum::Terms => {
             let mut acc = (cfg.cds_store, 0.0, 0.0);
             for term in &cfg.terms {
-                add_term::<N>(&mut acc, term, t, path, va, rho, drho, vh);
+                let values = term_values::<N>(term, t, path, va, rho, drho, vh);
+                add_term(&mut acc, term.count, values);
             }
             acc
         }
@@ -500,6 +510,7 @@ fn rhs_core<const N: usize>(
         ax,
         ay,
         ah,
+        one,
     }
 }
 
@@ -526,7 +537,11 @@ fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
 /// `F_i = ½ρVa²(CdS)_i + ṁ_a,i·Va + m_a,i·(a∥ − ẇ·û)`; negative when the risers are slack.
 #[inline(always)]
 fn term_load<const N: usize>(cfg: &Config, term: &Term, p: &Point) -> f64 {
-    let (cdsi, ma_i, mdot_i) = term_values::<N>(term, p.t, p.path, p.va, p.rho, p.drho, p.vh);
+    let (cdsi, ma_i, mdot_i) = match cfg.sum {
+        Sum::Terms => term_values::<N>(term, p.t, p.path, p.va, p.rho, p.drho, p.vh),
+        // `term` is the piece's only one: its values came with the point.
+        _ => p.one,
+    };
     let rate_i = if cfg.rate_term { mdot_i * p.va } else { 0.0 };
     p.q * cdsi + rate_i + ma_i * (p.a_par - p.wdot_u)
 }
@@ -564,23 +579,13 @@ fn quantity_at<const N: usize>(
         .map_or(0.0, |term| term_load::<N>(cfg, term, &p).max(0.0))
 }
 
-/// Adds one term's `N·(CdS)_i`, `N·m_a,i`, `N·ṁ_a,i` to `acc` (drag area, added mass, rate).
+/// Adds one term's `N·(CdS)_i`, `N·m_a,i`, `N·ṁ_a,i` (`count` = `N`, `values` from
+/// [`term_values`]) to `acc` (drag area, added mass, rate).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn add_term<const N: usize>(
-    acc: &mut (f64, f64, f64),
-    term: &Term,
-    t: f64,
-    path: f64,
-    va: f64,
-    rho: f64,
-    drho: f64,
-    vh: f64,
-) {
-    let (cdsi, ma_i, mdot_i) = term_values::<N>(term, t, path, va, rho, drho, vh);
-    acc.0 += term.count * cdsi;
-    acc.1 += term.count * ma_i;
-    acc.2 += term.count * mdot_i;
+fn add_term(acc: &mut (f64, f64, f64), count: f64, values: (f64, f64, f64)) {
+    acc.0 += count * values.0;
+    acc.1 += count * values.1;
+    acc.2 += count * values.2;
 }
 
 /// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`, air
