@@ -184,11 +184,10 @@ impl Air {
                 if z > Z_TOP {
                     return None;
                 }
-                let (t_std, lapse) = if z <= Z_TROPOPAUSE {
-                    (T0 - LAPSE * z, LAPSE)
-                } else {
-                    (T0 - LAPSE * Z_TROPOPAUSE, 0.0)
-                };
+                // `T0 − L·min(z, 11 km)`: above the tropopause the same operations on its
+                // height as `T0 − L·Z_TROPOPAUSE`.
+                let t_std = T0 - LAPSE * z.min(Z_TROPOPAUSE);
+                let lapse = if z <= Z_TROPOPAUSE { LAPSE } else { 0.0 };
                 let p = pressure_in(table, z);
                 let inv_t = 1.0 / (t_std + temperature_offset);
                 let rho = p * inv_t * (1.0 / R_AIR);
