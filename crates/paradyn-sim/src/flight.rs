@@ -159,6 +159,7 @@ struct Config {
 /// same order as the loop over [`Config::terms`] (so the same numbers), with what is
 /// constant over the piece done once and no loop for the common single term.
 #[derive(Debug, Clone, Copy, Default)]
+#[repr(u8)]
 enum Sum {
     /// No term: the store's drag area alone, no added mass.
     #[default]
@@ -454,14 +455,7 @@ fn rhs_core<const N: usize>(
             add_term(&mut acc, term.count, one);
             acc
         }
-        Sum::Terms => {
-            let mut acc = (cfg.cds_store, 0.0, 0.0);
-            for term in &cfg.terms {
-                let values = term_values::<N>(term, t, path, va, rho, drho, vh);
-                add_term(&mut acc, term.count, values);
-            }
-            acc
-        }
+        Sum::Terms => sum_terms::<N>(cfg, t, path, va, rho, drho, vh),
     };
     let q = 0.5 * rho * va * va;
     let drag = q * cds;
@@ -577,6 +571,26 @@ fn quantity_at<const N: usize>(
         .iter()
         .find(|term| term.chute == q - 1)
         .map_or(0.0, |term| term_load::<N>(cfg, term, &p).max(0.0))
+}
+
+/// The loop over the terms of a piece with several ([`Sum::Terms`]); out of line, so that
+/// the common pieces' evaluation stays small.
+#[inline(never)]
+fn sum_terms<const N: usize>(
+    cfg: &Config,
+    t: f64,
+    path: f64,
+    va: f64,
+    rho: f64,
+    drho: f64,
+    vh: f64,
+) -> (f64, f64, f64) {
+    let mut acc = (cfg.cds_store, 0.0, 0.0);
+    for term in &cfg.terms {
+        let values = term_values::<N>(term, t, path, va, rho, drho, vh);
+        add_term(&mut acc, term.count, values);
+    }
+    acc
 }
 
 /// Adds one term's `N·(CdS)_i`, `N·m_a,i`, `N·ṁ_a,i` (`count` = `N`, `values` from
