@@ -136,6 +136,17 @@ impl FullStage {
             zero: cds_span * 0.0,
         }
     }
+
+    /// [`term_values`] of the full stage with added-mass coefficient `k`.
+    #[inline(always)]
+    fn values(&self, k: f64, rho: f64, drho: f64, vh: f64) -> (f64, f64, f64) {
+        // The filling formula with S* = 1, dS*/dτ = 0: its rate part is a signed zero.
+        (
+            self.cds,
+            k * rho * self.c32,
+            k * (drho * vh * self.c32 + self.zero),
+        )
+    }
 }
 
 /// The configuration of one piece: everything but the state.
@@ -164,15 +175,13 @@ enum Sum {
     /// No term: the store's drag area alone, no added mass.
     #[default]
     Store,
-    /// One full stage (`count` canopies): `total` is the drag area `(CdS)_s + N·(CdS)`,
-    /// the others are [`Term::k`] and [`FullStage`]'s `cds`, `c32`, `zero`.
+    /// One full stage of `count` canopies: `total` is the drag area `(CdS)_s + N·(CdS)`,
+    /// `k` and `full` the term's.
     OneFull {
         total: f64,
         count: f64,
         k: f64,
-        cds: f64,
-        c32: f64,
-        zero: f64,
+        full: FullStage,
     },
     /// One stage filling.
     OneFilling(Term),
@@ -184,15 +193,15 @@ impl Sum {
     fn of(cds_store: f64, terms: &[Term]) -> Self {
         match terms {
             [] => Self::Store,
-            [t] if t.filling.is_none() => Self::OneFull {
-                total: cds_store + t.count * t.full.cds,
-                count: t.count,
-                k: t.k,
-                cds: t.full.cds,
-                c32: t.full.c32,
-                zero: t.full.zero,
+            [t] => match t.filling {
+                None => Self::OneFull {
+                    total: cds_store + t.count * t.full.cds,
+                    count: t.count,
+                    k: t.k,
+                    full: t.full,
+                },
+                Some(_) => Self::OneFilling(*t),
             },
-            [t] => Self::OneFilling(*t),
             _ => Self::Terms,
         }
     }
@@ -437,17 +446,15 @@ fn rhs_core<const N: usize>(
     let mut one = (0.0, 0.0, 0.0);
     let (cds, ma, mdot) = match &cfg.sum {
         Sum::Store => (cfg.cds_store, 0.0, 0.0),
-        &Sum::OneFull {
+        Sum::OneFull {
             total,
             count,
             k,
-            cds,
-            c32,
-            zero,
+            full,
         } => {
-            // [`term_values`]' full stage, summed as the loop does.
-            one = (cds, k * rho * c32, k * (drho * vh * c32 + zero));
-            (total, 0.0 + count * one.1, 0.0 + count * one.2)
+            // Summed as the loop does.
+            one = full.values(*k, rho, drho, vh);
+            (*total, 0.0 + count * one.1, 0.0 + count * one.2)
         }
         Sum::OneFilling(term) => {
             one = term_values::<N>(term, t, path, va, rho, drho, vh);
@@ -616,9 +623,7 @@ fn term_values<const N: usize>(
     vh: f64,
 ) -> (f64, f64, f64) {
     let Some(fill) = &term.filling else {
-        let f = &term.full;
-        // The filling formula with S* = 1, dS*/dτ = 0: its rate part is a signed zero.
-        return (f.cds, term.k * rho * f.c32, term.k * (drho * vh * f.c32 + f.zero));
+        return term.full.values(term.k, rho, drho, vh);
     };
     // τ and dτ/dt: (t − t_k)/t_f,k and 1/t_f,k (time law), (σ − σ_k)/ℓ_k and Va/ℓ_k (distance).
     let distance = N != PLANAR && term.law == FillLaw::Distance;
