@@ -264,16 +264,14 @@ pub fn standard_pressure(z: f64) -> f64 {
 #[inline(always)]
 fn pressure_in(table: &PressureTable, z: f64) -> f64 {
     let s = (z - TABLE_Z0) * (1.0 / TABLE_DZ);
-    if !(0.0..(TABLE_N - 1) as f64).contains(&s) {
-        return standard_pressure_exact(z);
-    }
-    // In range, so the (saturating) conversion is exact truncation; i32 converts cheaply,
-    // both ways.
+    // `s ∈ [0, TABLE_N − 1)` exactly when its (saturating) truncation `i` indexes the table
+    // and `u = s − i ≥ 0` (`s ∈ (−1, 0)` truncates to 0 with `u < 0`; NaN gives `u` NaN):
+    // one float comparison, not two. i32 converts cheaply, both ways.
     let i = s as i32;
     let u = s - f64::from(i);
     match table.get(i as usize) {
-        Some(&[c0, c1, c2, c3]) => c0 + u * (c1 + u * (c2 + u * c3)),
-        None => standard_pressure_exact(z),
+        Some(&[c0, c1, c2, c3]) if u >= 0.0 => c0 + u * (c1 + u * (c2 + u * c3)),
+        _ => standard_pressure_exact(z),
     }
 }
 
@@ -291,6 +289,19 @@ mod tests {
             z += 0.37;
         }
         assert!(worst < 1e-13, "worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn outside_the_table_the_closed_form_is_used() {
+        // Just below the table's first knot (where the index truncates to 0), beyond its last
+        // interval, and not a number.
+        for z in [-1000.5, -1009.9, -1000.0 - 1e-9, 20_000.0, 20_000.5, 25_000.0] {
+            assert_eq!(standard_pressure(z), standard_pressure_exact(z), "z = {z}");
+        }
+        assert!(standard_pressure(f64::NAN).is_nan());
+        // The first knot itself is in the table.
+        let first = pressure_table()[0][0];
+        assert_eq!(standard_pressure(-1000.0), first);
     }
 
     #[test]
