@@ -15,7 +15,7 @@ use crate::model::{Method, Parachute};
 use crate::ode::{self, Dopri5, Interpolant, Rhs, Settings, Stepper};
 use crate::rosenbrock::StiffSwitch;
 use crate::summary::*;
-use crate::wind::{TrackWind, Wind};
+use crate::wind::{Segment, TrackWind, Wind};
 
 /// The state of a planar flight (model 1: no crossrange wind, time law): `[x, h, vx, vh]`.
 const PLANAR: usize = 4;
@@ -233,6 +233,8 @@ struct Env<'a> {
     wind: &'a Wind,
     /// The profile in the track frame (3-D flights).
     track: &'a TrackWind,
+    /// The profile's segment at the piece's start height (`wind` or `track`, as `N`).
+    segment: Segment,
     calm: bool,
 }
 
@@ -242,6 +244,12 @@ struct Env<'a> {
 fn wind_at<const N: usize>(env: &Env, h: f64) -> ([f64; 2], [f64; 2]) {
     if env.calm {
         ([0.0; 2], [0.0; 2])
+    } else if let Some((w, s)) = env.segment.at(h) {
+        if N == PLANAR {
+            ([w[0], 0.0], [s[0], 0.0])
+        } else {
+            (w, s)
+        }
     } else if N == PLANAR {
         let (w, s) = env.wind.at(h);
         ([w, 0.0], [s, 0.0])
@@ -811,12 +819,20 @@ impl<'a, const N: usize> Sim<'a, N> {
     }
 
     fn env(&self) -> Env<'a> {
+        let calm = self.m.wind.is_calm();
         Env {
             atm: &self.m.atmosphere,
             air: self.m.atmosphere.air(),
             wind: &self.m.wind,
             track: self.track,
-            calm: self.m.wind.is_calm(),
+            segment: if calm {
+                Segment::NONE
+            } else if N == PLANAR {
+                self.m.wind.segment(self.y[1])
+            } else {
+                self.track.segment(self.y[1])
+            },
+            calm,
         }
     }
 

@@ -104,6 +104,11 @@ impl Wind {
         }
     }
 
+    /// The [`Segment`] holding `h` (component 0: this profile).
+    pub(crate) fn segment(&self, h: f64) -> Segment {
+        Segment::of(&self.points, h, self.scale, |w| [w, 0.0])
+    }
+
     /// Heights where `dw/dh` jumps (the table points), for the integrator's breakpoints.
     pub fn knots(&self) -> Vec<f64> {
         if self.points.len() < 2 {
@@ -204,6 +209,11 @@ pub struct TrackWind {
 }
 
 impl TrackWind {
+    /// The [`Segment`] holding `h`.
+    pub(crate) fn segment(&self, h: f64) -> Segment {
+        Segment::of(&self.rows, h, 1.0, |w| w)
+    }
+
     /// `(w_x, w_y)` and `(dw_x/dh, dw_y/dh)` at `h`; below the ground continued with the
     /// value and slope at the ground, as [`Wind::at`] does.
     #[inline]
@@ -227,6 +237,96 @@ impl TrackWind {
         let ((h0, w0), (h1, w1)) = (p[i], p[i + 1]);
         let s = [(w1[0] - w0[0]) / (h1 - h0), (w1[1] - w0[1]) / (h1 - h0)];
         ([w0[0] + s[0] * (h - h0), w0[1] + s[1] * (h - h0)], s)
+    }
+}
+
+/// A profile around one height, resolved for the many evaluations of a piece (pieces end at
+/// the table points, so its heights stay in one segment): on `[lo, hi)` [`Segment::at`]
+/// gives [`Wind::at`]'s (component 0) or [`TrackWind::at`]'s numbers by the same operations,
+/// without the search and the division; elsewhere `None`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Segment {
+    lo: f64,
+    hi: f64,
+    /// `scale·(w0 + s·(h − h0))` with slope `ds` when linear, else the constant `w0`, slope 0.
+    linear: bool,
+    h0: f64,
+    w0: [f64; 2],
+    s: [f64; 2],
+    scale: f64,
+    ds: [f64; 2],
+}
+
+impl Segment {
+    /// Holds no height.
+    pub(crate) const NONE: Self = Self::constant(f64::INFINITY, f64::NEG_INFINITY, [0.0; 2]);
+
+    const fn constant(lo: f64, hi: f64, w: [f64; 2]) -> Self {
+        Self {
+            lo,
+            hi,
+            linear: false,
+            h0: 0.0,
+            w0: w,
+            s: [0.0; 2],
+            scale: 1.0,
+            ds: [0.0; 2],
+        }
+    }
+
+    /// The segment holding `h` of the table `rows` (heights increasing; `pair` gives a row's
+    /// value as two components), its values multiplied by `scale` as [`Wind::at`] does
+    /// (`scale = 1` for [`TrackWind::at`], whose numbers it then keeps exactly).
+    fn of<T: Copy>(rows: &[(f64, T)], h: f64, scale: f64, pair: impl Fn(T) -> [f64; 2]) -> Self {
+        let n = rows.len();
+        let constant = |lo: f64, hi: f64, w: T| {
+            let w = pair(w);
+            Self::constant(lo, hi, [scale * w[0], scale * w[1]])
+        };
+        // Below the ground the profile is extrapolated: no segment.
+        if !(h >= 0.0) || n == 0 {
+            return Self::NONE;
+        }
+        if n == 1 {
+            return constant(0.0, f64::INFINITY, rows[0].1);
+        }
+        if h < rows[0].0 {
+            return constant(0.0, rows[0].0, rows[0].1);
+        }
+        if h >= rows[n - 1].0 {
+            return constant(rows[n - 1].0.max(0.0), f64::INFINITY, rows[n - 1].1);
+        }
+        let i = rows.partition_point(|q| q.0 <= h).saturating_sub(1).min(n - 2);
+        let ((h0, w0), (h1, w1)) = (rows[i], rows[i + 1]);
+        let (w0, w1) = (pair(w0), pair(w1));
+        let s = [(w1[0] - w0[0]) / (h1 - h0), (w1[1] - w0[1]) / (h1 - h0)];
+        Self {
+            lo: h0.max(0.0),
+            hi: h1,
+            linear: true,
+            h0,
+            w0,
+            s,
+            scale,
+            ds: [scale * s[0], scale * s[1]],
+        }
+    }
+
+    /// `(w, dw/dh)` at `h` when it lies in the segment.
+    #[inline(always)]
+    pub(crate) fn at(&self, h: f64) -> Option<([f64; 2], [f64; 2])> {
+        if !(h >= self.lo && h < self.hi) {
+            return None;
+        }
+        if !self.linear {
+            return Some((self.w0, [0.0; 2]));
+        }
+        let d = h - self.h0;
+        let w = [
+            self.scale * (self.w0[0] + self.s[0] * d),
+            self.scale * (self.w0[1] + self.s[1] * d),
+        ];
+        Some((w, self.ds))
     }
 }
 
