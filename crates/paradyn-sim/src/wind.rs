@@ -334,6 +334,40 @@ impl Segment {
 mod tests {
     use super::*;
 
+    /// A piece's segment gives the table lookup's numbers, bit for bit, wherever it holds a
+    /// height, and holds the height it was made at (at or above the ground).
+    #[test]
+    fn segment_agrees_with_the_lookup() {
+        let points = vec![
+            (-20.0, 0.0),
+            (0.0, 1.5),
+            (300.0, 2.0),
+            (1000.0, -0.0),
+            (1200.0, 7.25),
+        ];
+        let model1 = Wind::new(points.clone(), 1.3);
+        let turning = Wind::with_directions(points, vec![0.1, 1.0, 2.5, 4.0, 5.5]).track(0.7);
+        let heights: Vec<f64> = (-40..1500).map(|i| f64::from(i) * 0.97).collect();
+        for &start in &heights {
+            let (seg1, seg3) = (model1.segment(start), turning.segment(start));
+            assert_eq!(seg1.at(start).is_some(), start >= 0.0, "start {start}");
+            assert_eq!(seg3.at(start).is_some(), start >= 0.0, "start {start}");
+            for &h in &heights {
+                if let Some((w, s)) = seg1.at(h) {
+                    let (w_ref, s_ref) = model1.at(h);
+                    assert_eq!(
+                        (w[0].to_bits(), s[0].to_bits()),
+                        (w_ref.to_bits(), s_ref.to_bits())
+                    );
+                }
+                if let Some(got) = seg3.at(h) {
+                    let want = turning.at(h);
+                    assert_eq!(format!("{got:?}"), format!("{want:?}"), "h {h} from {start}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn direction_form_turns_into_the_track_frame() {
         // Heading 90° (east). A wind from the north (0°) blows toward the south: to the
