@@ -284,7 +284,7 @@ impl Segment {
             Self::constant(lo, hi, [scale * w[0], scale * w[1]])
         };
         // Below the ground the profile is extrapolated: no segment.
-        if !(h >= 0.0) || n == 0 {
+        if h.is_nan() || h < 0.0 || n == 0 {
             return Self::NONE;
         }
         if n == 1 {
