@@ -6,7 +6,7 @@
 //! impulse ends) → freeze the configuration → integrate to the next breakpoint or the first
 //! root (ground, height trigger, wind-table knot, tropopause) → repeat. Each piece has a smooth
 //! right-hand side, so the Runge–Kutta error control and its dense output stay accurate.
-use crate::atmosphere::{Atmosphere, Z_TOP};
+use crate::atmosphere::{Air, Atmosphere, Z_TOP};
 use crate::canopy::{Canopy, Phase};
 use crate::dop853::Dop853;
 use crate::error::{Error, Result};
@@ -136,19 +136,75 @@ impl FullStage {
             zero: cds_span * 0.0,
         }
     }
+
+    /// [`term_values`] of the full stage with added-mass coefficient `k`.
+    #[inline(always)]
+    fn values(&self, k: f64, rho: f64, drho: f64, vh: f64) -> (f64, f64, f64) {
+        // The filling formula with S* = 1, dS*/dτ = 0: its rate part is a signed zero.
+        (
+            self.cds,
+            k * rho * self.c32,
+            k * (drho * vh * self.c32 + self.zero),
+        )
+    }
 }
 
 /// The configuration of one piece: everything but the state.
 #[derive(Debug, Clone, Default)]
 struct Config {
     mass: f64,
-    inv_mass: f64,
+    /// The weight `m·g`.
+    weight: f64,
     cds_store: f64,
     terms: Vec<Term>,
-    /// Σ F cos δ (along û) and −Σ F sin δ (along n̂) of the active impulses.
+    /// How [`rhs_core`] sums `terms`.
+    sum: Sum,
+    /// Σ F cos δ (along û) of the active impulses, and the acceleration `−Σ F sin δ / m`
+    /// (along n̂).
     thrust_par: f64,
-    thrust_perp: f64,
+    thrust_perp_accel: f64,
     rate_term: bool,
+}
+
+/// How [`rhs_core`] sums the piece's terms, chosen once per piece: the same operations in the
+/// same order as the loop over [`Config::terms`] (so the same numbers), with what is
+/// constant over the piece done once and no loop for the common single term.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(u8)]
+enum Sum {
+    /// No term: the store's drag area alone, no added mass.
+    #[default]
+    Store,
+    /// One full stage of `count` canopies: `total` is the drag area `(CdS)_s + N·(CdS)`,
+    /// `k` and `full` the term's.
+    OneFull {
+        total: f64,
+        count: f64,
+        k: f64,
+        full: FullStage,
+    },
+    /// One stage filling.
+    OneFilling(Term),
+    /// Any other: the loop over the terms.
+    Terms,
+}
+
+impl Sum {
+    fn of(cds_store: f64, terms: &[Term]) -> Self {
+        match terms {
+            [] => Self::Store,
+            [t] => match t.filling {
+                None => Self::OneFull {
+                    total: cds_store + t.count * t.full.cds,
+                    count: t.count,
+                    k: t.k,
+                    full: t.full,
+                },
+                Some(_) => Self::OneFilling(*t),
+            },
+            _ => Self::Terms,
+        }
+    }
 }
 
 /// Everything evaluated with the right-hand side at one point.
@@ -171,6 +227,8 @@ struct Aux {
 
 struct Env<'a> {
     atm: &'a Atmosphere,
+    /// `atm` resolved for the right-hand side.
+    air: Air,
     /// The wind's height band the piece runs in ([`Band`]): the model-1 profile for a planar
     /// flight (its `w_y` unused), the track-frame profile for a 3-D one.
     band: Band,
@@ -322,6 +380,9 @@ struct Point {
     ax: f64,
     ay: f64,
     ah: f64,
+    /// [`term_values`] of the piece's single term (a [`Sum::OneFull`] or
+    /// [`Sum::OneFilling`] piece), computed with the derivative.
+    one: (f64, f64, f64),
 }
 
 /// `(ẋ, ḣ, v̇x, v̇h)` of the planar state, `(ẋ, ḣ, v̇x, v̇h, ẏ, v̇y, σ̇)` of the 3-D one. For the
@@ -340,22 +401,30 @@ fn rhs_core<const N: usize>(
     nan_above_top: bool,
 ) -> Point {
     let (h, vx, vh) = (y[1], y[2], y[3]);
-    let (rho, drho) = match env.atm.density(h) {
+    let (rho, drho) = match env.air.density(h) {
         Some(d) => d,
         None => {
             aux.out_of_atmosphere = true;
             if nan_above_top {
                 (f64::NAN, f64::NAN)
             } else {
-                env.atm
+                env.air
                     .density(Z_TOP - env.atm.ground_elevation())
                     .unwrap_or((1e-3, 0.0))
             }
         }
     };
-    let (w, dwdh) = wind_at::<N>(env, h);
-    let ux = vx - w[0];
-    let uy = if N == PLANAR { 0.0 } else { y[IVY] - w[1] };
+    // Calm: `w = 0`, `dw/dh = 0`, and `ẇ` is not formed. `v − 0` is `v` exactly, and adding
+    // the zero `m_a·ẇ·û` leaves `along` as it is: `along` is never −0 (its first operand,
+    // the thrust sum, starts from +0, and a difference is −0 only from a −0 minuend).
+    let (ux, uy, wind_rate) = if env.calm {
+        (vx, if N == PLANAR { 0.0 } else { y[IVY] }, None)
+    } else {
+        let (w, dwdh) = wind_at::<N>(env, h);
+        let uy = if N == PLANAR { 0.0 } else { y[IVY] - w[1] };
+        // ẇ = (dw/dh)·vh.
+        (vx - w[0], uy, Some((dwdh[0] * vh, dwdh[1] * vh)))
+    };
     let uh = vh;
     let va = if N == PLANAR {
         (ux * ux + uh * uh).sqrt()
@@ -372,27 +441,41 @@ fn rhs_core<const N: usize>(
     };
     let [nx, ny, nh] = normal(ex, ey, eh);
     let path = if N == PLANAR { 0.0 } else { y[IS] };
-    let mut cds = cfg.cds_store;
-    let mut ma = 0.0;
-    let mut mdot = 0.0;
-    for term in &cfg.terms {
-        let (cdsi, ma_i, mdot_i) = term_values::<N>(term, t, path, va, rho, drho, vh);
-        cds += term.count * cdsi;
-        ma += term.count * ma_i;
-        mdot += term.count * mdot_i;
-    }
+    // The single term's values are kept for its load ([`Point::one`]).
+    let mut one = (0.0, 0.0, 0.0);
+    let (cds, ma, mdot) = match &cfg.sum {
+        Sum::Store => (cfg.cds_store, 0.0, 0.0),
+        Sum::OneFull {
+            total,
+            count,
+            k,
+            full,
+        } => {
+            // Summed as the loop does.
+            one = full.values(*k, rho, drho, vh);
+            (*total, 0.0 + count * one.1, 0.0 + count * one.2)
+        }
+        Sum::OneFilling(term) => {
+            one = term_values::<N>(term, t, path, va, rho, drho, vh);
+            let mut acc = (cfg.cds_store, 0.0, 0.0);
+            add_term(&mut acc, term.count, one);
+            acc
+        }
+        Sum::Terms => sum_terms::<N>(cfg, t, path, va, rho, drho, vh),
+    };
     let q = 0.5 * rho * va * va;
     let drag = q * cds;
-    // ẇ = (dw/dh)·vh and ẇ·û.
-    let (wdx, wdy) = (dwdh[0] * vh, dwdh[1] * vh);
     let rate = if cfg.rate_term { mdot * va } else { 0.0 };
     let m = cfg.mass;
-    let mut along = cfg.thrust_par - drag - m * G * eh - rate + ma * wdx * ex;
-    if N != PLANAR {
-        along += ma * wdy * ey;
+    let mut along = cfg.thrust_par - drag - cfg.weight * eh - rate;
+    if let Some((wdx, wdy)) = wind_rate {
+        along += ma * wdx * ex;
+        if N != PLANAR {
+            along += ma * wdy * ey;
+        }
     }
     let a_par = along / (m + ma);
-    let a_perp = cfg.thrust_perp * cfg.inv_mass - G * nh;
+    let a_perp = cfg.thrust_perp_accel - G * nh;
     let ax = a_par * ex + a_perp * nx;
     let ah = a_par * eh + a_perp * nh;
     let ay = a_par * ey + a_perp * ny;
@@ -405,6 +488,8 @@ fn rhs_core<const N: usize>(
         dy[IVY] = ay;
         dy[IS] = va;
     }
+    // ẇ·û (calm: the zero `(0·vh)·û`, as the profile's zero slope gives).
+    let (wdx, wdy) = wind_rate.unwrap_or((0.0 * vh, 0.0 * vh));
     let wdot_u = if N == PLANAR {
         wdx * ex
     } else {
@@ -425,6 +510,7 @@ fn rhs_core<const N: usize>(
         ax,
         ay,
         ah,
+        one,
     }
 }
 
@@ -451,7 +537,11 @@ fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
 /// `F_i = ½ρVa²(CdS)_i + ṁ_a,i·Va + m_a,i·(a∥ − ẇ·û)`; negative when the risers are slack.
 #[inline(always)]
 fn term_load<const N: usize>(cfg: &Config, term: &Term, p: &Point) -> f64 {
-    let (cdsi, ma_i, mdot_i) = term_values::<N>(term, p.t, p.path, p.va, p.rho, p.drho, p.vh);
+    let (cdsi, ma_i, mdot_i) = match cfg.sum {
+        Sum::Terms => term_values::<N>(term, p.t, p.path, p.va, p.rho, p.drho, p.vh),
+        // `term` is the piece's only one: its values came with the point.
+        _ => p.one,
+    };
     let rate_i = if cfg.rate_term { mdot_i * p.va } else { 0.0 };
     p.q * cdsi + rate_i + ma_i * (p.a_par - p.wdot_u)
 }
@@ -530,6 +620,35 @@ fn flow<const N: usize>(y: &[f64; N], p: &Point) -> [f64; N] {
     rate(y, [p.ax, p.ah, p.ay], p.va)
 }
 
+/// The loop over the terms of a piece with several ([`Sum::Terms`]); out of line, so that
+/// the common pieces' evaluation stays small.
+#[inline(never)]
+fn sum_terms<const N: usize>(
+    cfg: &Config,
+    t: f64,
+    path: f64,
+    va: f64,
+    rho: f64,
+    drho: f64,
+    vh: f64,
+) -> (f64, f64, f64) {
+    let mut acc = (cfg.cds_store, 0.0, 0.0);
+    for term in &cfg.terms {
+        let values = term_values::<N>(term, t, path, va, rho, drho, vh);
+        add_term(&mut acc, term.count, values);
+    }
+    acc
+}
+
+/// Adds one term's `N·(CdS)_i`, `N·m_a,i`, `N·ṁ_a,i` (`count` = `N`, `values` from
+/// [`term_values`]) to `acc` (drag area, added mass, rate).
+#[inline(always)]
+fn add_term(acc: &mut (f64, f64, f64), count: f64, values: (f64, f64, f64)) {
+    acc.0 += count * values.0;
+    acc.1 += count * values.1;
+    acc.2 += count * values.2;
+}
+
 /// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`, air
 /// path `path` and air speed `va`. A planar flight has only time-law terms. A full stage's
 /// drag area and its powers are the piece's constants ([`Term::full`]).
@@ -544,9 +663,7 @@ fn term_values<const N: usize>(
     vh: f64,
 ) -> (f64, f64, f64) {
     let Some(fill) = &term.filling else {
-        let f = &term.full;
-        // The filling formula with S* = 1, dS*/dτ = 0: its rate part is a signed zero.
-        return (f.cds, term.k * rho * f.c32, term.k * (drho * vh * f.c32 + f.zero));
+        return term.full.values(term.k, rho, drho, vh);
     };
     // τ and dτ/dt: (t − t_k)/t_f,k and 1/t_f,k (time law), (σ − σ_k)/ℓ_k and Va/ℓ_k (distance).
     let distance = N != PLANAR && term.law == FillLaw::Distance;
@@ -752,6 +869,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         let (h, vh) = (self.y[1], self.y[3]);
         Env {
             atm: &self.m.atmosphere,
+            air: self.m.atmosphere.air(),
             band: if N == PLANAR {
                 self.m.wind.band(h, vh)
             } else {
@@ -829,10 +947,11 @@ impl<'a, const N: usize> Sim<'a, N> {
             thrust_perp -= imp.force * imp.angle.sin();
         }
         cfg.mass = mass;
-        cfg.inv_mass = 1.0 / mass;
+        cfg.weight = mass * G;
         cfg.cds_store = m.store.cd * m.store.area;
+        cfg.sum = Sum::of(cfg.cds_store, &cfg.terms);
         cfg.thrust_par = thrust_par;
-        cfg.thrust_perp = thrust_perp;
+        cfg.thrust_perp_accel = thrust_perp * (1.0 / mass);
         cfg.rate_term = m.added_mass_rate_term;
     }
 

@@ -225,6 +225,8 @@ pub const AT_ROW: f64 = 1e-6;
 /// band it is leaving, an `O(h)` error its step's error estimate does not see.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Band {
+    /// A segment between two rows (else a constant: `scale·w0`, slope 0, as the lookup).
+    linear: bool,
     h0: f64,
     w0: [f64; 2],
     slope: [f64; 2],
@@ -236,8 +238,9 @@ pub struct Band {
 impl Band {
     fn constant(w: [f64; 2], scale: f64) -> Self {
         Self {
+            linear: false,
             h0: 0.0,
-            w0: w,
+            w0: [scale * w[0], scale * w[1]],
             slope: [0.0; 2],
             scale,
             dwdh: [0.0; 2],
@@ -247,6 +250,7 @@ impl Band {
     fn segment((h0, w0): (f64, [f64; 2]), (h1, w1): (f64, [f64; 2]), scale: f64) -> Self {
         let slope = [(w1[0] - w0[0]) / (h1 - h0), (w1[1] - w0[1]) / (h1 - h0)];
         Self {
+            linear: true,
             h0,
             w0,
             slope,
@@ -258,6 +262,9 @@ impl Band {
     /// `(w_x, w_y)` and their height derivatives at `h`.
     #[inline(always)]
     pub fn at(&self, h: f64) -> ([f64; 2], [f64; 2]) {
+        if !self.linear {
+            return (self.w0, [0.0; 2]);
+        }
         let d = h - self.h0;
         (
             [
@@ -337,6 +344,53 @@ impl TrackWind {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A piece's band gives the table lookup's numbers, bit for bit, at every height of the
+    /// segment it was made in (away from a row), whichever way the store moves; at a row it is
+    /// the band the store moves into.
+    #[test]
+    fn a_band_agrees_with_the_lookup_and_takes_the_side_of_motion_at_a_row() {
+        let points = vec![
+            (-20.0, 0.0),
+            (0.0, 1.5),
+            (300.0, 2.0),
+            (1000.0, -0.0),
+            (1200.0, 7.25),
+        ];
+        let rows: Vec<f64> = points.iter().map(|p| p.0).collect();
+        let model1 = Wind::new(points.clone(), 1.3);
+        let turning = Wind::with_directions(points, vec![0.1, 1.0, 2.5, 4.0, 5.5]).track(0.7);
+        // The segment index of the lookup's tie-up rule.
+        let seg = |h: f64| rows.partition_point(|&r| r <= h);
+        let heights: Vec<f64> = (0..1500).map(|i| f64::from(i) * 0.97).collect();
+        for &start in &heights {
+            if rows.iter().any(|&r| (r - start).abs() < AT_ROW) {
+                continue;
+            }
+            for vh in [-1.0, 1.0] {
+                let (b1, b3) = (model1.band(start, vh), turning.band(start, vh));
+                for &h in heights.iter().filter(|&&h| seg(h) == seg(start)) {
+                    let ((w, s), (w_ref, s_ref)) = (b1.at(h), model1.at(h));
+                    assert_eq!(
+                        (w[0].to_bits(), s[0].to_bits()),
+                        (w_ref.to_bits(), s_ref.to_bits()),
+                        "h {h} from {start}"
+                    );
+                    assert_eq!(format!("{:?}", b3.at(h)), format!("{:?}", turning.at(h)), "h {h} from {start}");
+                }
+            }
+        }
+        // On the row at 300 m (and within AT_ROW of it): descending, the band below
+        // (0–300 m), ascending the band above (300–1000 m).
+        for start in [300.0, 300.0 - 0.5e-6, 300.0 + 0.5e-6] {
+            let (down, up) = (model1.band(start, -5.0), model1.band(start, 5.0));
+            assert_eq!(down.at(150.0), model1.at(150.0), "from {start}");
+            assert_eq!(up.at(650.0), model1.at(650.0), "from {start}");
+            assert_ne!(down.at(650.0), model1.at(650.0));
+        }
+        // Away from the row the side of motion does not matter.
+        assert_eq!(model1.band(299.0, 5.0), model1.band(299.0, -5.0));
+    }
 
     #[test]
     fn direction_form_turns_into_the_track_frame() {
