@@ -376,17 +376,25 @@ mod tests {
                         (w_ref.to_bits(), s_ref.to_bits()),
                         "h {h} from {start}"
                     );
-                    assert_eq!(format!("{:?}", b3.at(h)), format!("{:?}", turning.at(h)), "h {h} from {start}");
+                    assert_eq!(
+                        format!("{:?}", b3.at(h)),
+                        format!("{:?}", turning.at(h)),
+                        "h {h} from {start}"
+                    );
                 }
             }
         }
         // On the row at 300 m (and within AT_ROW of it): descending, the band below
         // (0–300 m), ascending the band above (300–1000 m).
+        let planar = |b: Band, h: f64| {
+            let (w, s) = b.at(h);
+            (w[0], s[0])
+        };
         for start in [300.0, 300.0 - 0.5e-6, 300.0 + 0.5e-6] {
             let (down, up) = (model1.band(start, -5.0), model1.band(start, 5.0));
-            assert_eq!(down.at(150.0), model1.at(150.0), "from {start}");
-            assert_eq!(up.at(650.0), model1.at(650.0), "from {start}");
-            assert_ne!(down.at(650.0), model1.at(650.0));
+            assert_eq!(planar(down, 150.0), model1.at(150.0), "from {start}");
+            assert_eq!(planar(up, 650.0), model1.at(650.0), "from {start}");
+            assert_ne!(planar(down, 650.0), model1.at(650.0));
         }
         // Away from the row the side of motion does not matter.
         assert_eq!(model1.band(299.0, 5.0), model1.band(299.0, -5.0));
