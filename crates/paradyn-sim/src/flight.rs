@@ -15,7 +15,7 @@ use crate::model::{Method, Parachute};
 use crate::ode::{self, Dopri5, Interpolant, Rhs, Settings, Stepper};
 use crate::rosenbrock::StiffSwitch;
 use crate::summary::*;
-use crate::wind::{Band, TrackWind};
+use crate::wind::{Band, TrackWind, AT_ROW};
 
 /// The state of a planar flight (model 1: no crossrange wind, time law): `[x, h, vx, vh]`.
 const PLANAR: usize = 4;
@@ -1781,12 +1781,12 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
         // Only a knot between the step's end heights (within 1 µm) can change sign over
         // it: found by binary search in the sorted knots, O(log n) per step.
-        let (lo_h, hi_h) = (y_old[1].min(y_new[1]) - 1e-6, y_old[1].max(y_new[1]) + 1e-6);
+        let (lo_h, hi_h) = (y_old[1].min(y_new[1]) - AT_ROW, y_old[1].max(y_new[1]) + AT_ROW);
         let lo = self.knots.partition_point(|&k| k < lo_h);
         let hi = self.knots.partition_point(|&k| k <= hi_h).max(lo);
         for &hk in &self.knots[lo..hi] {
-            let g0 = if (y_old[1] - hk).abs() < 1e-6 {
-                knot_side(&track.y_start, hk) * 1e-6
+            let g0 = if (y_old[1] - hk).abs() < AT_ROW {
+                knot_side(&track.y_start, hk) * AT_ROW
             } else {
                 y_old[1] - hk
             };
@@ -2315,12 +2315,12 @@ fn tracked_sample(aux: &Aux, q: usize) -> f64 {
     }
 }
 
-/// The side of knot `k` the piece starting at `y_start` is on: within 1 µm of a knot the
-/// store is on it (just stopped there), and its side is the one it is moving to, so the knot
-/// is not found again.
+/// The side of knot `k` the piece starting at `y_start` is on: within [`AT_ROW`] (1 µm) of a
+/// knot the store is on it (just stopped there), and its side is the one it is moving to, so
+/// the knot is not found again (the rule by which the piece's wind [`Band`] is chosen).
 fn knot_side<const N: usize>(y_start: &[f64; N], k: f64) -> f64 {
     let g = y_start[1] - k;
-    if g.abs() < 1e-6 {
+    if g.abs() < AT_ROW {
         if y_start[3] < 0.0 {
             -1.0
         } else {

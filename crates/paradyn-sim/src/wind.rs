@@ -107,17 +107,7 @@ impl Wind {
     /// The band ([`Band`]) a piece starting at height `h` with vertical speed `vh` runs in,
     /// as `(w_x, 0)` (model 1's profile toward +x).
     pub fn band(&self, h: f64, vh: f64) -> Band {
-        let p = &self.points;
-        let row = |i: usize| (p[i].0, [p[i].1, 0.0]);
-        match p.len() {
-            0 => Band::constant([0.0; 2], self.scale),
-            1 => Band::constant([p[0].1, 0.0], self.scale),
-            n => match band_index(p, |q| q.0, h, vh) {
-                0 => Band::constant(row(0).1, self.scale),
-                j if j >= n => Band::constant(row(n - 1).1, self.scale),
-                j => Band::segment(row(j - 1), row(j), self.scale),
-            },
-        }
+        Band::of(&self.points, |&(z, w)| (z, [w, 0.0]), self.scale, h, vh)
     }
 
     /// Heights where `dw/dh` jumps (the table points), for the integrator's breakpoints.
@@ -236,6 +226,23 @@ pub struct Band {
 }
 
 impl Band {
+    /// The band of the table `rows` (`row` gives a row's height and two components; values
+    /// multiplied by `scale`) that a piece starting at height `h` with vertical speed `vh`
+    /// runs in ([`band_index`]): constant below the first row and above the last, as the
+    /// lookups are.
+    fn of<T>(rows: &[T], row: impl Fn(&T) -> (f64, [f64; 2]), scale: f64, h: f64, vh: f64) -> Self {
+        let n = rows.len();
+        match n {
+            0 => Self::constant([0.0; 2], scale),
+            1 => Self::constant(row(&rows[0]).1, scale),
+            _ => match band_index(rows, |r| row(r).0, h, vh) {
+                0 => Self::constant(row(&rows[0]).1, scale),
+                j if j >= n => Self::constant(row(&rows[n - 1]).1, scale),
+                j => Self::segment(row(&rows[j - 1]), row(&rows[j]), scale),
+            },
+        }
+    }
+
     fn constant(w: [f64; 2], scale: f64) -> Self {
         Self {
             linear: false,
@@ -303,16 +310,7 @@ pub struct TrackWind {
 impl TrackWind {
     /// The band ([`Band`]) a piece starting at height `h` with vertical speed `vh` runs in.
     pub fn band(&self, h: f64, vh: f64) -> Band {
-        let p = &self.rows;
-        match p.len() {
-            0 => Band::constant([0.0; 2], 1.0),
-            1 => Band::constant(p[0].1, 1.0),
-            n => match band_index(p, |q| q.0, h, vh) {
-                0 => Band::constant(p[0].1, 1.0),
-                j if j >= n => Band::constant(p[n - 1].1, 1.0),
-                j => Band::segment(p[j - 1], p[j], 1.0),
-            },
-        }
+        Band::of(&self.rows, |&row| row, 1.0, h, vh)
     }
 
     /// `(w_x, w_y)` and `(dw_x/dh, dw_y/dh)` at `h`; below the ground continued with the
