@@ -31,13 +31,14 @@ def per_call(f, n: int) -> float:
     return best
 
 
-def costs(py_summary: float, py_traj: float, rust: float) -> dict:
+def costs(py_summary: float, py_traj: float, rust: float, rust_mc: float) -> dict:
     """The timings (s) in µs, the Python/Rust ratio, the overhead and the issue's target
     (``simulate`` costs at most 2x the Rust flight plus at most 50 µs)."""
     return {
         "python_simulate_summary_only_us": round(py_summary * 1e6, 1),
         "python_simulate_with_trajectory_us": round(py_traj * 1e6, 1),
         "rust_per_flight_us": round(rust * 1e6, 1),
+        "rust_monte_carlo_per_sample_us": round(rust_mc * 1e6, 1),
         "ratio_python_over_rust": round(py_summary / rust, 3),
         "python_overhead_us": round((py_summary - rust) * 1e6, 1),
         "target": "python <= 2 x rust + 50 us",
@@ -49,8 +50,12 @@ def main(n: int = 300) -> None:
     s = paradyn.load(SIRAC)
     py_summary = per_call(lambda: paradyn.simulate(s, trajectory=False), n)
     py_traj = per_call(lambda: paradyn.simulate(s), n)
-    # The Rust per-flight cost: a flights-only Monte Carlo of (almost) the nominal case on
-    # one rayon thread, per sample, statistics included — every flight stays in Rust.
+    # The Rust per-flight cost: the same summary-only flight flown n times inside Rust (best of
+    # 5 rounds, as per_call), timed there, nothing converted for Python.
+    paradyn._native.flight_seconds(s, 1, 1)
+    rust = paradyn._native.flight_seconds(s, n, 5)
+    # Also a flights-only Monte Carlo of (almost) the nominal case on one rayon thread, per
+    # sample, statistics included (the reference this script used before; dearer than a flight).
     code = (
         "import paradyn, time\n"
         "d = [{'path': 'store.mass', 'distribution': 'normal', 'sd': '0.001 %'}]\n"
@@ -59,8 +64,8 @@ def main(n: int = 300) -> None:
         f"print((time.perf_counter() - t) / {5 * n})\n"
     )
     env = {**os.environ, "RAYON_NUM_THREADS": "1"}
-    rust = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout)
-    print(json.dumps(costs(py_summary, py_traj, rust), indent=1))
+    rust_mc = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout)
+    print(json.dumps(costs(py_summary, py_traj, rust, rust_mc), indent=1))
     try:
         import rocketpy  # noqa: F401
     except ImportError:

@@ -17,6 +17,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use serde_json::Value;
 
+mod pyobj;
+
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// `paradyn.InputError(message, path)` (defined in Python so it carries `.path`).
@@ -137,20 +139,21 @@ fn load(py: Python<'_>, text: &str, label: &str, overrides: Vec<(String, String)
     })
 }
 
-/// Fly once: (summary JSON, trajectory column names, row-major f64 numbers (little endian),
-/// stage per row, event per row).
+/// Fly once: (summary as the dict of its JSON, trajectory column names, row-major f64 numbers
+/// (little endian), stage per row, event per row).
 #[pyfunction]
 #[allow(clippy::type_complexity)]
-fn simulate(
-    py: Python<'_>,
+fn simulate<'py>(
+    py: Python<'py>,
     scenario: &Scenario,
     trajectory: bool,
-) -> PyResult<(String, Vec<String>, Vec<u8>, Vec<u32>, Vec<String>)> {
-    let model = scenario.model.clone();
+) -> PyResult<(Bound<'py, PyAny>, Vec<String>, Vec<u8>, Vec<u32>, Vec<String>)> {
+    let model = &scenario.model;
     let flight = py
-        .detach(move || fly(&model, FlyOptions { trajectory }))
+        .detach(|| fly(model, FlyOptions { trajectory }))
         .map_err(|e| sim_err(py, &scenario.label, e))?;
-    let summary = to_json(py, &flight.summary)?;
+    let summary = pyobj::to_py(py, &flight.summary)
+        .map_err(|e| computation_error(py, format!("cannot encode the result: {e}")))?;
     let (mut cols, mut data, mut stages, mut events) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     if let Some(t) = &flight.trajectory {
         cols = t.columns();
@@ -163,6 +166,27 @@ fn simulate(
         }
     }
     Ok((summary, cols, data, stages, events))
+}
+
+/// The benchmark's Rust reference (`examples/python/benchmark.py`): the best of `rounds`
+/// mean wall times (s) of `n` summary-only flights flown in Rust, GIL released, with nothing
+/// converted for Python: what `simulate(trajectory=False)` costs without its boundary.
+#[pyfunction]
+fn flight_seconds(py: Python<'_>, scenario: &Scenario, n: usize, rounds: usize) -> PyResult<f64> {
+    let model = &scenario.model;
+    let n = n.max(1);
+    py.detach(|| {
+        let mut best = f64::INFINITY;
+        for _ in 0..rounds.max(1) {
+            let t = std::time::Instant::now();
+            for _ in 0..n {
+                std::hint::black_box(fly(model, FlyOptions { trajectory: false })?);
+            }
+            best = best.min(t.elapsed().as_secs_f64() / n as f64);
+        }
+        Ok(best)
+    })
+    .map_err(|e| sim_err(py, &scenario.label, e))
 }
 
 /// The constraints: the scenario's `design` section with `overrides` (a `design`-section
@@ -614,6 +638,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(flight_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(min_altitude, m)?)?;
     m.add_function(wrap_pyfunction!(latest_opening, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;

@@ -97,7 +97,11 @@ def test_simulate_agrees_with_the_cli_json(config):
         text = json.loads(config.read_text())
         config = (config.parent / text["scenario"]).resolve()
     out = subprocess.run([cli(), "simulate", str(config), "--format", "json"], capture_output=True, text=True, check=True)
-    assert paradyn.simulate(config, trajectory=False).summary == json.loads(out.stdout)
+    summary = paradyn.simulate(config, trajectory=False).summary
+    assert summary == json.loads(out.stdout)
+    # The summary is built as Python objects in Rust, not parsed from the JSON: the same keys
+    # in the same order too (json.dumps walks dicts in insertion order).
+    assert json.dumps(summary) == json.dumps(json.loads(out.stdout))
 
 
 # --- designer -------------------------------------------------------------------------------

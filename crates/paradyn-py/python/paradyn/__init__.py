@@ -146,7 +146,7 @@ def simulate(
             traj[c] = a[:, j].copy()
         traj["stage"] = np.asarray(stages, dtype=np.int64)
         traj["event"] = np.asarray(events, dtype=object)
-    return Flight(json.loads(summary), traj)
+    return Flight(summary, traj)
 
 
 def _constraints(
