@@ -19,15 +19,17 @@ ROOT = Path(__file__).resolve().parents[2]
 SIRAC = ROOT / "configs" / "sirac.json"
 
 
-def per_call(f, n: int) -> float:
-    """Best of 5 mean times of n calls."""
+def per_call(f, n: int, rounds: int = 5) -> float:
+    """Best of `rounds` mean CPU times of this thread over n calls: time.thread_time, so that
+    the time the process waits for a core on a busy machine does not count (the flights run on
+    the calling thread, the Rust ones too)."""
     f()
     best = float("inf")
-    for _ in range(5):
-        t0 = time.perf_counter()
+    for _ in range(rounds):
+        t0 = time.thread_time()
         for _ in range(n):
             f()
-        best = min(best, (time.perf_counter() - t0) / n)
+        best = min(best, (time.thread_time() - t0) / n)
     return best
 
 
@@ -48,12 +50,14 @@ def costs(py_summary: float, py_traj: float, rust: float, rust_mc: float) -> dic
 
 def main(n: int = 300) -> None:
     s = paradyn.load(SIRAC)
-    py_summary = per_call(lambda: paradyn.simulate(s, trajectory=False), n)
+    # The Rust per-flight cost: the same summary-only flight flown n times inside Rust, nothing
+    # converted for Python (one call: its own overhead is 1/n of one call's); its rounds
+    # alternate with the Python calls' (best of 7 each), so that both see the same machine.
+    py_summary = rust = float("inf")
+    for _ in range(7):
+        py_summary = min(py_summary, per_call(lambda: paradyn.simulate(s, trajectory=False), n, rounds=1))
+        rust = min(rust, per_call(lambda: paradyn._native.fly_repeatedly(s, n), 1, rounds=1) / n)
     py_traj = per_call(lambda: paradyn.simulate(s), n)
-    # The Rust per-flight cost: the same summary-only flight flown n times inside Rust (best of
-    # 5 rounds, as per_call), timed there, nothing converted for Python.
-    paradyn._native.flight_seconds(s, 1, 1)
-    rust = paradyn._native.flight_seconds(s, n, 5)
     # Also a flights-only Monte Carlo of (almost) the nominal case on one rayon thread, per
     # sample, statistics included (the reference this script used before; dearer than a flight).
     code = (

@@ -168,23 +168,17 @@ fn simulate<'py>(
     Ok((summary, cols, data, stages, events))
 }
 
-/// The benchmark's Rust reference (`examples/python/benchmark.py`): the best of `rounds`
-/// mean wall times (s) of `n` summary-only flights flown in Rust, GIL released, with nothing
-/// converted for Python: what `simulate(trajectory=False)` costs without its boundary.
+/// The benchmark's Rust reference (`examples/python/benchmark.py`): `n` summary-only flights
+/// of the scenario flown in Rust on the calling thread (GIL released), nothing converted for
+/// Python — what `simulate(trajectory=False)` costs without its boundary.
 #[pyfunction]
-fn flight_seconds(py: Python<'_>, scenario: &Scenario, n: usize, rounds: usize) -> PyResult<f64> {
+fn fly_repeatedly(py: Python<'_>, scenario: &Scenario, n: usize) -> PyResult<()> {
     let model = &scenario.model;
-    let n = n.max(1);
     py.detach(|| {
-        let mut best = f64::INFINITY;
-        for _ in 0..rounds.max(1) {
-            let t = std::time::Instant::now();
-            for _ in 0..n {
-                std::hint::black_box(fly(model, FlyOptions { trajectory: false })?);
-            }
-            best = best.min(t.elapsed().as_secs_f64() / n as f64);
+        for _ in 0..n {
+            std::hint::black_box(fly(model, FlyOptions { trajectory: false })?);
         }
-        Ok(best)
+        Ok(())
     })
     .map_err(|e| sim_err(py, &scenario.label, e))
 }
@@ -638,7 +632,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(flight_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(fly_repeatedly, m)?)?;
     m.add_function(wrap_pyfunction!(min_altitude, m)?)?;
     m.add_function(wrap_pyfunction!(latest_opening, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
