@@ -125,7 +125,8 @@ def rocketpy_drop():
 
 def side_by_side(s, rounds: int = 7, rpy_flights: int = 10, py_flights: int = 200) -> None:
     """Times RocketPy Flight (construction and solve) and paradyn.simulate (summary only) in
-    alternating rounds in this one process; reports the medians over the rounds."""
+    alternating rounds in this one process, by this thread's CPU time (as ``per_call``);
+    reports the medians over the rounds."""
     import numpy as np
     import rocketpy
 
@@ -139,14 +140,14 @@ def side_by_side(s, rounds: int = 7, rpy_flights: int = 10, py_flights: int = 20
            "range": float(sol[-1, 1])}
     rpy_t, py_t = [], []
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         for _ in range(rpy_flights):
             fly()
-        rpy_t.append((time.perf_counter() - t0) / rpy_flights)
-        t0 = time.perf_counter()
+        rpy_t.append((time.thread_time() - t0) / rpy_flights)
+        t0 = time.thread_time()
         for _ in range(py_flights):
             paradyn.simulate(s, trajectory=False)
-        py_t.append((time.perf_counter() - t0) / py_flights)
+        py_t.append((time.thread_time() - t0) / py_flights)
     rpy_med, py_med = statistics.median(rpy_t), statistics.median(py_t)
     version = getattr(rocketpy, "__version__", None)
     if version is None:
