@@ -93,6 +93,14 @@ macro_rules! compound {
     };
 }
 
+/// `value`, or `{variant: value}` for an enum variant's data.
+fn wrapped<'py>(py: Python<'py>, variant: Option<&'static str>, value: Obj<'py>) -> Res<'py> {
+    match variant {
+        Some(name) => tagged(py, name, value),
+        None => Ok(value),
+    }
+}
+
 #[derive(Clone, Copy)]
 struct Ser<'py> {
     py: Python<'py>,
@@ -260,10 +268,7 @@ impl<'py> Seq<'py> {
         Ok(())
     }
     fn done(self) -> Res<'py> {
-        match self.variant {
-            Some(name) => tagged(self.py, name, self.list.into_any()),
-            None => Ok(self.list.into_any()),
-        }
+        wrapped(self.py, self.variant, self.list.into_any())
     }
 }
 
@@ -299,10 +304,7 @@ impl<'py> Map<'py> {
         Ok(())
     }
     fn done(self) -> Res<'py> {
-        match self.variant {
-            Some(name) => tagged(self.py, name, self.dict.into_any()),
-            None => Ok(self.dict.into_any()),
-        }
+        wrapped(self.py, self.variant, self.dict.into_any())
     }
 }
 
@@ -326,27 +328,23 @@ impl<'py> ser::SerializeMap for Map<'py> {
     }
 }
 
-impl<'py> ser::SerializeStruct for Map<'py> {
-    type Ok = Obj<'py>;
-    type Error = Error;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> Result<(), Error> {
-        self.field(key, v)
-    }
-    fn end(self) -> Res<'py> {
-        self.done()
-    }
+/// A struct's fields, plain or of an enum variant.
+macro_rules! fields {
+    ($($tr:ident),*) => {
+        $(impl<'py> ser::$tr for Map<'py> {
+            type Ok = Obj<'py>;
+            type Error = Error;
+            fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> Result<(), Error> {
+                self.field(key, v)
+            }
+            fn end(self) -> Res<'py> {
+                self.done()
+            }
+        })*
+    };
 }
 
-impl<'py> ser::SerializeStructVariant for Map<'py> {
-    type Ok = Obj<'py>;
-    type Error = Error;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> Result<(), Error> {
-        ser::SerializeStruct::serialize_field(self, key, v)
-    }
-    fn end(self) -> Res<'py> {
-        self.done()
-    }
-}
+fields!(SerializeStruct, SerializeStructVariant);
 
 /// A map key as the string serde_json writes for it; what serde_json refuses as a key is an
 /// error here too.
