@@ -15,6 +15,7 @@ use crate::model::{Method, Parachute};
 use crate::ode::{self, Dopri5, Interpolant, Rhs, Settings, Stepper};
 use crate::rosenbrock::StiffSwitch;
 use crate::summary::*;
+use crate::tsit5::{Tsit5, Tsitouras54};
 use crate::wind::{Band, TrackWind, AT_ROW};
 
 /// The state of a planar flight (model 1: no crossrange wind, time law): `[x, h, vx, vh]`.
@@ -1396,6 +1397,15 @@ impl<'a, const N: usize> Sim<'a, N> {
                     }
                     Method::Dopri5 => {
                         self.integrate_piece::<Dopri5<N>>(cfg, &env, settings, t_next, &mut aux)?
+                    }
+                    // Tsitouras 5(4) in place of DP5, the same hook included.
+                    Method::Tsit5 if t_next >= m.solver.max_time && long_descent(&self.y) => {
+                        self.integrate_piece::<StiffSwitch<N, Tsitouras54>>(
+                            cfg, &env, settings, t_next, &mut aux,
+                        )?
+                    }
+                    Method::Tsit5 => {
+                        self.integrate_piece::<Tsit5<N>>(cfg, &env, settings, t_next, &mut aux)?
                     }
                     Method::Dop853 => {
                         self.integrate_piece::<Dop853<N>>(cfg, &env, settings, t_next, &mut aux)?

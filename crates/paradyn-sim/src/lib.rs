@@ -28,9 +28,10 @@
 //!   the filling law `S*(τ)` (eqs. 13, 14).
 //! - [`flight`]: the equations of motion (eqs. 1, 2, 5) integrated piecewise between
 //!   breakpoints, each canopy's opening a state machine (the private `canopy` module), events
-//!   and the ground located on the dense output; [`ode`] with [`dopri5`] and [`dop853`]: the
-//!   embedded Runge–Kutta driver and its two tableaux; [`roots`]: Brent's root finder and
-//!   extremum search.
+//!   and the ground located on the dense output; [`ode`] with [`dopri5`], [`tsit5`] and
+//!   [`dop853`]: the embedded Runge–Kutta driver and its three tableaux; [`rosenbrock`]: the
+//!   stiffly stable method of a long descent; [`roots`]: Brent's root finder and extremum
+//!   search.
 //! - [`summary`]: what a flight reports ([`Flight`], [`Summary`], the trajectory rows);
 //!   [`finite`]: the check that no NaN or infinity is written; [`error`]: the crate's one
 //!   error enum.
@@ -80,6 +81,7 @@ pub mod roots;
 pub mod rosenbrock;
 pub mod scenario;
 pub mod summary;
+pub mod tsit5;
 pub mod units;
 pub mod wind;
 

@@ -192,6 +192,8 @@ pub enum Method {
     Dopri5,
     /// Dormand–Prince 8(5,3), 7th-order dense output (fewer evaluations at tight tolerances).
     Dop853,
+    /// Tsitouras 5(4), 4th-order dense output (`crate::tsit5`).
+    Tsit5,
 }
 
 /// Integrator settings and the flight's limits (every flight ends, by impact or by an error
@@ -688,14 +690,15 @@ fn build_solver(sv: Option<&scenario::Solver>) -> Result<SolverConfig> {
     Ok(solver)
 }
 
-/// `solver.method`: `"dopri5"` or `"dop853"`.
+/// `solver.method`: `"dopri5"`, `"tsit5"` or `"dop853"`.
 fn build_method(name: &str) -> Result<Method> {
     match name {
         "dopri5" => Ok(Method::Dopri5),
+        "tsit5" => Ok(Method::Tsit5),
         "dop853" => Ok(Method::Dop853),
         other => Err(Error::invalid(
             "solver.method",
-            format!("unknown method {other:?}: expected \"dopri5\" or \"dop853\""),
+            format!("unknown method {other:?}: expected \"dopri5\", \"tsit5\" or \"dop853\""),
         )),
     }
 }

@@ -796,6 +796,7 @@ pub(crate) mod tests {
     use crate::dop853::DormandPrince853;
     use crate::dopri5::DormandPrince54;
     use crate::roots::brent;
+    use crate::tsit5::Tsitouras54;
 
     /// The oscillator `y'' = −y` from `(0, 1)` integrated adaptively to `t_end` at
     /// `rtol = atol = tol`.
@@ -953,6 +954,7 @@ pub(crate) mod tests {
             }
         }
         check::<DormandPrince54>();
+        check::<Tsitouras54>();
         check::<DormandPrince853>();
     }
 
@@ -966,6 +968,7 @@ pub(crate) mod tests {
             }
         }
         check::<DormandPrince54>(&[1e-6, 1e-8, 1e-10]);
+        check::<Tsitouras54>(&[1e-6, 1e-8, 1e-10]);
         check::<DormandPrince853>(&[1e-6, 1e-8, 1e-10, 1e-12]);
     }
 
@@ -1024,6 +1027,7 @@ pub(crate) mod tests {
             }
         }
         check::<DormandPrince54>(&[0.2, 0.1], 4.0);
+        check::<Tsitouras54>(&[0.2, 0.1], 4.0);
         check::<DormandPrince853>(&[0.4, 0.2, 0.1], 7.0);
     }
 
@@ -1059,7 +1063,11 @@ pub(crate) mod tests {
             f64::NAN
         }
         let exact = (2.0 * 100.0 / 9.80665f64).sqrt();
-        for t in [impact::<DormandPrince54>(), impact::<DormandPrince853>()] {
+        for t in [
+            impact::<DormandPrince54>(),
+            impact::<Tsitouras54>(),
+            impact::<DormandPrince853>(),
+        ] {
             assert!((t - exact).abs() < 1e-11, "{t} vs {exact}");
         }
     }
@@ -1080,6 +1088,7 @@ pub(crate) mod tests {
             assert!(s.t < 1.0);
         }
         check::<DormandPrince54>();
+        check::<Tsitouras54>();
         check::<DormandPrince853>();
     }
 
@@ -1104,14 +1113,15 @@ pub(crate) mod tests {
             }
         }
         check::<DormandPrince54>();
+        check::<Tsitouras54>();
         check::<DormandPrince853>();
     }
 
-    fn decay(_t: f64, y: &[f64; 1], dy: &mut [f64; 1]) {
+    pub(crate) fn decay(_t: f64, y: &[f64; 1], dy: &mut [f64; 1]) {
         dy[0] = -y[0];
     }
 
-    fn osc(_t: f64, y: &[f64; 2], dy: &mut [f64; 2]) {
+    pub(crate) fn osc(_t: f64, y: &[f64; 2], dy: &mut [f64; 2]) {
         dy[0] = y[1];
         dy[1] = -y[0];
     }
@@ -1138,7 +1148,7 @@ pub(crate) mod tests {
     }
 
     /// The observed orders `log2(e(h)/e(h/2))` of two halvings from `h`.
-    fn observed_orders<T: Tableau<N>, const N: usize>(
+    pub(crate) fn observed_orders<T: Tableau<N>, const N: usize>(
         rhs: fn(f64, &[f64; N], &mut [f64; N]),
         y0: [f64; N],
         exact: [f64; N],
@@ -1241,6 +1251,7 @@ pub(crate) mod tests {
     #[test]
     fn endless_rejections_end_in_an_error() {
         rejected_forever::<DormandPrince54>();
+        rejected_forever::<Tsitouras54>();
         rejected_forever::<DormandPrince853>();
     }
 
@@ -1262,6 +1273,7 @@ pub(crate) mod tests {
             assert!((s.t - 0.5).abs() < 1e-12, "{}", s.t);
         }
         limited::<DormandPrince54>();
+        limited::<Tsitouras54>();
         limited::<DormandPrince853>();
     }
 
@@ -1326,6 +1338,7 @@ pub(crate) mod tests {
             assert_eq!(rhs.end_calls, expected);
         }
         check::<DormandPrince54>(true);
+        check::<Tsitouras54>(true);
         check::<DormandPrince853>(false);
     }
 

@@ -33,8 +33,9 @@
 // Index loops over the state components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+use crate::dopri5::DormandPrince54;
 use crate::ode::{
-    initial_step, Dense, Dopri5, Interpolant, OdeError, Rhs, Settings, Stats, StepControl, Stepper,
+    initial_step, DenseOutput, Interpolant, OdeError, Rhs, Rk, Settings, Stats, StepControl, Stepper, Tableau,
 };
 
 /// ROS34PW2's diagonal `γ`.
@@ -604,18 +605,21 @@ impl<const N: usize> Stepper<N> for Rosenbrock<N> {
 
 /// The integrator a [`StiffSwitch`] is running.
 #[derive(Debug, Clone)]
-enum Phase<const N: usize> {
-    /// Dormand–Prince 5(4), watched for stiffness.
-    Explicit(Dopri5<N>),
+enum Phase<const N: usize, T: Tableau<N>> {
+    /// Dormand–Prince 5(4) (or the explicit pair `T`), watched for stiffness.
+    Explicit(Rk<T, N>),
     /// ROS34PW2 after the switch; the work of the explicit part is kept beside it.
     Implicit(Rosenbrock<N>, Stats),
 }
 
 /// Dormand–Prince 5(4) that hands over to [`Rosenbrock`] once its steps are limited by
-/// stability (the module's documentation gives the test).
+/// stability (the module's documentation gives the test). `T` is the explicit pair:
+/// Dormand–Prince 5(4) unless the flight's `solver.method` is `"tsit5"` (Tsitouras 5(4), whose
+/// stability interval on the negative real axis, `h|λ| ≈ 3.5`, is as long as DP5's, so the
+/// same test applies).
 #[derive(Debug, Clone)]
-pub struct StiffSwitch<const N: usize> {
-    phase: Phase<N>,
+pub struct StiffSwitch<const N: usize, T: Tableau<N> = DormandPrince54> {
+    phase: Phase<N, T>,
     /// The last accepted explicit step sizes, newest last.
     recent: [f64; 8],
     /// Accepted explicit steps before which the stability test is not run again.
@@ -628,14 +632,14 @@ pub struct StiffSwitch<const N: usize> {
 
 /// The dense output of a [`StiffSwitch`] step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum SwitchDense<const N: usize> {
-    /// A Dormand–Prince 5(4) step.
-    Explicit(Dense<N>),
+pub enum SwitchDense<const N: usize, T: Tableau<N> = DormandPrince54> {
+    /// A Dormand–Prince 5(4) step (or one of the explicit pair `T`).
+    Explicit(DenseOutput<T, N>),
     /// A ROS34PW2 step.
     Implicit(Hermite<N>),
 }
 
-impl<const N: usize> Interpolant<N> for SwitchDense<N> {
+impl<const N: usize, T: Tableau<N>> Interpolant<N> for SwitchDense<N, T> {
     #[inline]
     fn span(&self) -> (f64, f64) {
         match self {
@@ -659,7 +663,7 @@ impl<const N: usize> Interpolant<N> for SwitchDense<N> {
     }
 }
 
-impl<const N: usize> StiffSwitch<N> {
+impl<const N: usize, T: Tableau<N>> StiffSwitch<N, T> {
     /// Whether the run is on the stiffly stable integrator.
     pub fn switched(&self) -> bool {
         matches!(self.phase, Phase::Implicit(..))
@@ -697,9 +701,9 @@ impl<const N: usize> StiffSwitch<N> {
     }
 }
 
-impl<const N: usize> StiffSwitch<N> {
+impl<const N: usize, T: Tableau<N>> StiffSwitch<N, T> {
     /// Dormand–Prince 5(4) watched for stiffness, from a started (or resumed) DP5.
-    fn explicit(dp: Dopri5<N>, at_once: bool) -> Self {
+    fn explicit(dp: Rk<T, N>, at_once: bool) -> Self {
         Self {
             phase: Phase::Explicit(dp),
             recent: [0.0; 8],
@@ -710,9 +714,10 @@ impl<const N: usize> StiffSwitch<N> {
     }
 }
 
-impl<const N: usize> Stepper<N> for StiffSwitch<N> {
-    type Dense = SwitchDense<N>;
-    /// Starts Dormand–Prince 5(4) exactly as [`Dopri5`]'s [`Stepper::start`].
+impl<const N: usize, T: Tableau<N>> Stepper<N> for StiffSwitch<N, T> {
+    type Dense = SwitchDense<N, T>;
+    /// Starts Dormand–Prince 5(4) (or `T`) exactly as [`Dopri5`](crate::ode::Dopri5)'s
+    /// [`Stepper::start`].
     fn start<R: Rhs<N>>(
         settings: Settings,
         t: f64,
@@ -721,12 +726,12 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
         rhs: &mut R,
     ) -> Result<Self, OdeError> {
         Ok(Self::explicit(
-            <Dopri5<N> as Stepper<N>>::start(settings, t, y, f0, rhs)?,
+            <Rk<T, N> as Stepper<N>>::start(settings, t, y, f0, rhs)?,
             false,
         ))
     }
-    /// Resumes Dormand–Prince 5(4) with the carried step, as [`Dopri5`]'s [`Stepper::resume`],
-    /// and tests that step for stiffness before the first step: a piece after a root that
+    /// Resumes Dormand–Prince 5(4) (or `T`) with the carried step, as
+    /// [`Dopri5`](crate::ode::Dopri5)'s [`Stepper::resume`], and tests that step for stiffness before the first step: a piece after a root that
     /// ended a switched descent (a wind-table knot) goes on with [`Rosenbrock`] at once
     /// instead of growing Dormand–Prince's steps to the bound again (`N + 1` evaluations
     /// when it does not switch).
@@ -739,7 +744,7 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
         rhs: &mut R,
     ) -> Result<Self, OdeError> {
         Ok(Self::explicit(
-            <Dopri5<N> as Stepper<N>>::resume(settings, t, y, f0, h, rhs)?,
+            <Rk<T, N> as Stepper<N>>::resume(settings, t, y, f0, h, rhs)?,
             true,
         ))
     }
@@ -792,6 +797,7 @@ impl<const N: usize> Stepper<N> for StiffSwitch<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ode::Dopri5;
 
     fn osc(_t: f64, y: &[f64; 2], dy: &mut [f64; 2]) {
         dy[0] = y[1];
@@ -1012,7 +1018,7 @@ mod tests {
             ..Settings::default()
         };
         let mut stiff = |t: f64, y: &[f64; 1], dy: &mut [f64; 1]| dy[0] = -1e3 * (y[0] - t.cos()) - t.sin();
-        let mut s = StiffSwitch::start(settings, 0.0, [1.0], [0.0], &mut stiff).unwrap();
+        let mut s = <StiffSwitch<1>>::start(settings, 0.0, [1.0], [0.0], &mut stiff).unwrap();
         while s.point().0 < 10.0 {
             s.step(10.0, &mut stiff).unwrap();
         }

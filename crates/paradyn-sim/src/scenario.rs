@@ -262,7 +262,7 @@ pub struct ModelOptions {
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Solver {
-    /// `"dopri5"` (default) or `"dop853"`.
+    /// `"dopri5"` (default), `"tsit5"` or `"dop853"`.
     #[serde(default)]
     pub method: Option<String>,
     /// Relative tolerance of the local error estimate (1e-6 by default).
