@@ -168,7 +168,7 @@ pub trait Tableau<const N: usize>: Copy + std::fmt::Debug + PartialEq {
     /// Dense-output weights, one row per row `r[4 + m]`.
     const D: &'static [&'static [f64]];
     /// The stage values `k`.
-    type Stages: Copy + AsRef<[[f64; N]]> + AsMut<[[f64; N]]>;
+    type Stages: Copy + std::fmt::Debug + AsRef<[[f64; N]]> + AsMut<[[f64; N]]>;
     /// The rows of the dense output.
     type Rows: Copy + std::fmt::Debug + PartialEq + AsRef<[[f64; N]]> + AsMut<[[f64; N]]>;
     /// The step-size controller.
@@ -237,6 +237,9 @@ pub struct Rk<T: Tableau<N>, const N: usize> {
     /// Proposed next step.
     h: f64,
     control: T::Control,
+    /// The stages of the last attempt (a work space: the attempt evaluates them in place
+    /// rather than returning them by value).
+    k: T::Stages,
     /// Work done since the start.
     pub stats: Stats,
 }
@@ -339,6 +342,7 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
             f: f0,
             h,
             control: T::Control::initial(),
+            k: T::stages(),
             stats: Stats::default(),
         })
     }
@@ -404,12 +408,12 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
                 return Err(OdeError::StepSizeTooSmall { t: self.t, h });
             }
             let t1 = if last { t_end } else { self.t + h };
-            let (y_new, mut k, err) = self.attempt(h, rhs);
+            let (y_new, err) = self.attempt(h, rhs);
             let finite = all_finite(std::slice::from_ref(&y_new)) && err.is_finite();
             if finite && err <= 1.0 {
-                if let Some(r) = self.dense(h, t1, &y_new, &mut k, rhs) {
+                if let Some(r) = self.dense(h, t1, &y_new, rhs) {
                     rhs.step_accepted();
-                    return Ok(self.accept(h, t1, last, rejections > 0, err, y_new, k, r));
+                    return Ok(self.accept(h, t1, last, rejections > 0, err, y_new, r));
                 }
             }
             self.stats.rejected += 1;
@@ -447,7 +451,6 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
         after_reject: bool,
         err: f64,
         y_new: [f64; N],
-        k: T::Stages,
         r: T::Rows,
     ) -> DenseOutput<T, N> {
         let t0 = self.t;
@@ -458,19 +461,19 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
         }
         self.t = t1;
         self.y = y_new;
-        self.f = k.as_ref()[T::STAGES];
+        self.f = self.k.as_ref()[T::STAGES];
         self.h = h_new.min(self.settings.h_max);
         self.stats.steps += 1;
         DenseOutput { t0, h, r }
     }
 
-    /// One attempt of size `h` from the current point: the propagated state, the stages
-    /// (`0..STAGES`, and `STAGES` if `FSAL_IN_ATTEMPT`) and the scaled error norm.
+    /// One attempt of size `h` from the current point: the propagated state and the scaled
+    /// error norm; the stages (`0..STAGES`, and `STAGES` if `FSAL_IN_ATTEMPT`) are left in
+    /// `self.k`.
     #[inline(always)]
-    fn attempt<R: Rhs<N>>(&mut self, h: f64, rhs: &mut R) -> ([f64; N], T::Stages, f64) {
+    fn attempt<R: Rhs<N>>(&mut self, h: f64, rhs: &mut R) -> ([f64; N], f64) {
         let (t, y) = (self.t, &self.y);
-        let mut stages = T::stages();
-        let k = stages.as_mut();
+        let k = self.k.as_mut();
         k[0] = self.f;
         let mut yt = [0.0; N];
         for s in 1..T::STAGES {
@@ -485,22 +488,15 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
             self.stats.rhs_evals += 1;
         }
         let err = T::error(&self.settings, h, y, &y_new, k);
-        (y_new, stages, err)
+        (y_new, err)
     }
 
     /// The dense output of an accepted attempt, evaluating `f` at the new point `t1` first
     /// unless the attempt did, then the dense-output stages; `None` if any is not finite.
     #[inline(always)]
-    fn dense<R: Rhs<N>>(
-        &mut self,
-        h: f64,
-        t1: f64,
-        y_new: &[f64; N],
-        stages: &mut T::Stages,
-        rhs: &mut R,
-    ) -> Option<T::Rows> {
+    fn dense<R: Rhs<N>>(&mut self, h: f64, t1: f64, y_new: &[f64; N], rhs: &mut R) -> Option<T::Rows> {
         let (t, y) = (self.t, &self.y);
-        let k = stages.as_mut();
+        let k = self.k.as_mut();
         if !T::FSAL_IN_ATTEMPT {
             rhs.eval_step_end(t1, y_new, &mut k[T::STAGES]);
             self.stats.rhs_evals += 1;
