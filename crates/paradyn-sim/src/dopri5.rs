@@ -70,13 +70,36 @@ const D: [&[f64]; 1] = [&[
     69997945.0 / 29380423.0,
 ]];
 
-impl<const N: usize> Tableau<N> for DormandPrince54 {
-    const ORDER: i32 = 5;
-    const STAGES: usize = 6;
-    const FSAL_IN_ATTEMPT: bool = true;
+/// What a seven-stage 5(4) pair with its new point evaluated in every attempt (first same
+/// as last), one dense-output row over its seven stages and Hairer's PI control needs to be a
+/// [`Tableau`]: its coefficients. Dormand–Prince 5(4) and Tsitouras 5(4)
+/// ([`crate::tsit5`]) are such pairs; the error norm is the RMS norm of `h Σ E_j k_j` scaled
+/// by `atol + rtol·max(|y|, |y_new|)`, as in `dopri5`.
+pub trait Pair54: Copy + std::fmt::Debug + PartialEq {
+    /// Nodes of stages 1–7 (stage 7 at the new point).
+    const C: &'static [f64];
+    /// Rows 1–7 of the Runge–Kutta matrix, row 7 the 5th-order weights.
+    const A: &'static [&'static [f64]];
+    /// The dense-output row, on stages 1–7.
+    const D: &'static [&'static [f64]];
+    /// Error weights (5th-order minus 4th-order weights), on stages 1–7.
+    const E: &'static [f64];
+}
+
+impl Pair54 for DormandPrince54 {
     const C: &'static [f64] = &C;
     const A: &'static [&'static [f64]] = &A;
     const D: &'static [&'static [f64]] = &D;
+    const E: &'static [f64] = &E;
+}
+
+impl<P: Pair54, const N: usize> Tableau<N> for P {
+    const ORDER: i32 = 5;
+    const STAGES: usize = 6;
+    const FSAL_IN_ATTEMPT: bool = true;
+    const C: &'static [f64] = <P as Pair54>::C;
+    const A: &'static [&'static [f64]] = <P as Pair54>::A;
+    const D: &'static [&'static [f64]] = <P as Pair54>::D;
     type Stages = [[f64; N]; 7];
     type Rows = [[f64; N]; 5];
     type Control = PiControl;
@@ -96,7 +119,7 @@ impl<const N: usize> Tableau<N> for DormandPrince54 {
     fn error(settings: &Settings, h: f64, y: &[f64; N], y_new: &[f64; N], k: &[[f64; N]]) -> f64 {
         let Settings { rtol, atol, .. } = *settings;
         let mut he = [0.0; N];
-        crate::ode::weighted(h, &E, k, &mut he);
+        crate::ode::weighted(h, <P as Pair54>::E, k, &mut he);
         // The scaled squares component by component (vectorised), then summed in order.
         let mut q = [0.0; N];
         for i in 0..N {

@@ -20,13 +20,13 @@
 //! Cost: as Dormand–Prince 5(4), 6 right-hand-side evaluations per attempted step, none extra
 //! for the dense output. The error estimate is the RMS norm of `h Σ (b_j − b̂_j) k_j` in the
 //! norm of [`crate::dopri5`], and the step-size control is its PI control
-//! ([`crate::dopri5::PiControl`]).
+//! ([`crate::dopri5::PiControl`]): both pairs are a [`Pair54`].
 
 // Index loops over the state components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::dopri5::PiControl;
-use crate::ode::{scale_max, DenseOutput, Rk, Settings, Tableau};
+use crate::dopri5::Pair54;
+use crate::ode::{DenseOutput, Rk};
 
 /// The Tsitouras 5(4) tableau.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -180,42 +180,13 @@ mod tableau {
 
 use tableau::{A, C, D, E};
 
-impl<const N: usize> Tableau<N> for Tsitouras54 {
-    const ORDER: i32 = 5;
-    const STAGES: usize = 6;
-    const FSAL_IN_ATTEMPT: bool = true;
+/// A seven-stage first-same-as-last 5(4) pair like Dormand–Prince's: the driver's
+/// [`Tableau`](crate::ode::Tableau) comes with [`Pair54`] (the same error norm and PI control).
+impl Pair54 for Tsitouras54 {
     const C: &'static [f64] = C;
     const A: &'static [&'static [f64]] = &A;
     const D: &'static [&'static [f64]] = &D;
-    type Stages = [[f64; N]; 7];
-    type Rows = [[f64; N]; 5];
-    type Control = PiControl;
-
-    #[inline]
-    fn stages() -> Self::Stages {
-        [[0.0; N]; 7]
-    }
-
-    #[inline]
-    fn rows() -> Self::Rows {
-        [[0.0; N]; 5]
-    }
-
-    /// The RMS norm of `h Σ E_j k_j` scaled by `atol + rtol·max(|y|, |y_new|)`.
-    #[inline]
-    fn error(settings: &Settings, h: f64, y: &[f64; N], y_new: &[f64; N], k: &[[f64; N]]) -> f64 {
-        let Settings { rtol, atol, .. } = *settings;
-        let mut he = [0.0; N];
-        crate::ode::weighted(h, E, k, &mut he);
-        let mut q = [0.0; N];
-        for i in 0..N {
-            let sk = atol + rtol * scale_max(y[i].abs(), y_new[i].abs());
-            let r = he[i] / sk;
-            q[i] = r * r;
-        }
-        let err = q.iter().fold(0.0, |a, b| a + b);
-        (err / N as f64).sqrt()
-    }
+    const E: &'static [f64] = E;
 }
 
 #[cfg(test)]
@@ -224,6 +195,7 @@ mod tests {
     use super::*;
     use crate::dopri5::DormandPrince54;
     use crate::ode::tests::{decay, observed_orders, osc, osc_to};
+    use crate::ode::Tableau;
 
     /// A double-double number `hi + lo` (about 32 significant digits): enough to evaluate
     /// order conditions far below the 1e-15 the `f64` tables are rounded to.
