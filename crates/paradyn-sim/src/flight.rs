@@ -1869,11 +1869,11 @@ impl<'a, const N: usize> Sim<'a, N> {
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
                 let lo = steps.get(1).map_or(t_old, |d| d.span().0);
-                self.refine_sample(cfg, env, steps, q, lo, t_end, &mut b.evals, mass);
+                self.refine_sample(cfg, env, steps, q, (lo, t_end), None, &mut b.evals, mass);
             }
             // `c`, the left limit at the piece's end, rising into it.
             if last && is_local_max(c0, c, NONE) && c + spread(c0, c, NONE) >= self.running_peak(q) {
-                self.refine_sample(cfg, env, steps, q, t_old, t_end, &mut b.evals, mass);
+                self.refine_sample(cfg, env, steps, q, (t_old, t_end), Some(c), &mut b.evals, mass);
             }
             b.tracked[q].hist = [c0, c];
         }
@@ -1900,7 +1900,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         let piece_lo = |d: Option<&D>| d.map_or(t_old, |d| d.span().0);
         if is_local_max(ja, jb, chord) && jb + 2.0 * spread(ja, jb, chord) >= self.peak_jerk.value {
             let lo = piece_lo(steps.get(0).or(steps.get(1)));
-            self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, evals);
+            self.refine_jerk(cfg, env, steps, (lo, t_end), None, t_piece, evals);
         }
         if last {
             let f_end = derivative(y_end, aux);
@@ -1913,10 +1913,10 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
             if is_local_max(jb, chord, je) && chord + 2.0 * spread(jb, chord, je) >= self.peak_jerk.value {
                 let lo = piece_lo(steps.get(1));
-                self.refine_jerk(cfg, env, steps, lo, t_end, t_piece, evals);
+                self.refine_jerk(cfg, env, steps, (lo, t_end), None, t_piece, evals);
             }
             if is_local_max(chord, je, NONE) && je + 2.0 * spread(chord, je, NONE) >= self.peak_jerk.value {
-                self.refine_jerk(cfg, env, steps, t_old, t_end, t_piece, evals);
+                self.refine_jerk(cfg, env, steps, (t_old, t_end), Some(je), t_piece, evals);
             }
         }
         track.jhist = [jb, chord];
@@ -2018,7 +2018,9 @@ impl<'a, const N: usize> Sim<'a, N> {
     }
 
     /// Maximise quantity `q` on `[lo, hi]` over the dense output of `steps` and keep the
-    /// maximum if it beats the running peak. The end points are samples already counted.
+    /// maximum if it beats the running peak. The end points are samples already counted;
+    /// `rising = Some(g(hi))` when the quantity rises into `hi` (the piece's end), whose
+    /// maximum is then first looked for at that end ([`crate::roots::maximize_to_end`]).
     #[allow(clippy::too_many_arguments)]
     fn refine_sample<D: Interpolant<N>>(
         &mut self,
@@ -2026,8 +2028,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         steps: &Ring<D>,
         q: usize,
-        lo: f64,
-        hi: f64,
+        (lo, hi): (f64, f64),
+        rising: Option<f64>,
         evals: &mut Evals<N>,
         mass: f64,
     ) {
@@ -2035,18 +2037,13 @@ impl<'a, const N: usize> Sim<'a, N> {
             return;
         }
         let steps = steps.newest_first();
-        let (tq, vq) = ode::maximize(
-            |t| {
-                let i = evals.at(cfg, env, &steps, t);
-                quantity_of::<N>(cfg, &evals.points[i].2, q)
-            },
-            lo,
-            hi,
-            // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-4
-            // of the interval leaves ~1e-8 relative.
-            1e-4 * (hi - lo),
-            100,
-        );
+        let g = |t| {
+            let i = evals.at(cfg, env, &steps, t);
+            quantity_of::<N>(cfg, &evals.points[i].2, q)
+        };
+        // Near a smooth maximum the value's error is quadratic in the abscissa's: 1e-4 of the
+        // interval leaves ~1e-8 relative.
+        let (tq, vq) = maximize_in(g, (lo, hi), rising, 1e-4 * (hi - lo), 100);
         if q == 0 {
             if vq > self.peak_n.value {
                 self.peak_n = Peak { value: vq, time: tq };
@@ -2057,15 +2054,16 @@ impl<'a, const N: usize> Sim<'a, N> {
     }
 
     /// Maximise the jerk `|da/dt|` ([`jerk_at`]) inside `[lo, hi]` over the dense output of
-    /// `steps`; `t_piece` is the start of the piece and `hi` never passes its end.
+    /// `steps`; `t_piece` is the start of the piece and `hi` never passes its end; `rising`
+    /// as in [`Sim::refine_sample`] (the jerk's left limit at the piece's end).
     #[allow(clippy::too_many_arguments)]
     fn refine_jerk<D: Interpolant<N>>(
         &mut self,
         cfg: &Config,
         env: &Env,
         steps: &Ring<D>,
-        lo: f64,
-        hi: f64,
+        (lo, hi): (f64, f64),
+        rising: Option<f64>,
         t_piece: f64,
         evals: &mut Evals<N>,
     ) {
@@ -2083,7 +2081,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             jerk_with(cfg, env, t, &y, &f, t_piece, hi, &mut evals.aux)
         };
         // 1e-3 of the window: the value is off by ~1e-6 relative (quadratic near a maximum).
-        let best = ode::maximize(j, lo, hi, 1e-3 * (hi - lo), 60);
+        let best = maximize_in(j, (lo, hi), rising, 1e-3 * (hi - lo), 60);
         if best.1 > self.peak_jerk.value {
             self.peak_jerk = Peak {
                 value: best.1,
@@ -2495,6 +2493,22 @@ pub fn stage_jerk_unbounded(start_fraction: f64, a: f64, b: f64, rate_term: bool
         b > 1.0 && b < 2.0
     };
     rate_term && a > 0.0 && rough
+}
+
+/// The maximum of `g` on `[lo, hi]`: Brent's method ([`ode::maximize`]), or, where `g` rises
+/// into `hi` with the known value `rising = Some(g(hi))`, [`crate::roots::maximize_to_end`]
+/// (the end first).
+fn maximize_in<G: FnMut(f64) -> f64>(
+    g: G,
+    (lo, hi): (f64, f64),
+    rising: Option<f64>,
+    tol: f64,
+    max_iter: usize,
+) -> (f64, f64) {
+    match rising {
+        Some(g_hi) => crate::roots::maximize_to_end(g, lo, hi, g_hi, tol, max_iter),
+        None => ode::maximize(g, lo, hi, tol, max_iter),
+    }
 }
 
 /// `b` is a local maximum of the samples `a, b, c` (`−∞` stands for "no neighbour").

@@ -97,6 +97,9 @@ pub fn brent<G: FnMut(f64) -> f64>(
     b
 }
 
+/// The golden section `(3 − √5)/2`.
+const CGOLD: f64 = 0.381_966_011_250_105_1;
+
 /// Brent's method (golden section with parabolic steps, Brent's `fmin`) for the minimum of
 /// `g` on `[a, b]`. It starts from `start = (x0, g(x0))` if given (a point inside the bracket
 /// that is already known), else from the golden point. The abscissa tolerance is
@@ -109,7 +112,6 @@ pub fn minimize<G: FnMut(f64) -> f64>(
     tol: f64,
     max_iter: usize,
 ) -> Option<(f64, f64)> {
-    const CGOLD: f64 = 0.381_966_011_250_105_1;
     let (mut x, mut fx) = match start {
         Some(p) => p,
         None => {
@@ -188,8 +190,20 @@ pub fn minimize<G: FnMut(f64) -> f64>(
 /// The maximum of `g` on `[a, b]` by [`minimize`] on `−g`; returns `(t, g(t))`. Where the
 /// iterations run out (not seen: a smooth peak takes a few tens) the best point so far is
 /// returned, a lower bound of the supremum.
-pub fn maximize<G: FnMut(f64) -> f64>(mut g: G, a: f64, b: f64, tol: f64, max_iter: usize) -> (f64, f64) {
-    let mut best = (a, f64::NEG_INFINITY);
+pub fn maximize<G: FnMut(f64) -> f64>(g: G, a: f64, b: f64, tol: f64, max_iter: usize) -> (f64, f64) {
+    maximize_from(g, a, b, None, tol, max_iter)
+}
+
+/// [`maximize`] from a known interior point `start = (x0, g(x0))` ([`minimize`]'s start).
+fn maximize_from<G: FnMut(f64) -> f64>(
+    mut g: G,
+    a: f64,
+    b: f64,
+    start: Option<(f64, f64)>,
+    tol: f64,
+    max_iter: usize,
+) -> (f64, f64) {
+    let mut best = start.unwrap_or((a, f64::NEG_INFINITY));
     let mut f = |x: f64| {
         let v = g(x);
         if v > best.1 {
@@ -197,10 +211,74 @@ pub fn maximize<G: FnMut(f64) -> f64>(mut g: G, a: f64, b: f64, tol: f64, max_it
         }
         -v
     };
-    match minimize(&mut f, a, b, None, tol, max_iter) {
+    match minimize(&mut f, a, b, start.map(|(x, v)| (x, -v)), tol, max_iter) {
         Some((x, fx)) => (x, -fx),
         None => best,
     }
+}
+
+/// The maximum of `g` on `[a, b]` where `g` rises into `b` and `gb = g(b)` is known (a sample
+/// the caller has counted); returns `(t, g(t))` as [`maximize`] does.
+///
+/// Brent's method converges only linearly onto a bracket's end: on a `g` rising into `b` it
+/// takes golden sections `x0 = a + c(b − a)`, `x1 = x0 + c(b − x0)`, `x2 = x1 + c(b − x1)`, …
+/// (`c ≈ 0.382`), about 18 of them to `tol = 1e-4·(b − a)`. So the end is tested first, in
+/// four evaluations: Brent's own first three points and `u = b − tol`. If
+/// `g(x0) ≤ g(x1) ≤ g(x2) ≤ g(u) < gb` and the slopes of the four secants through
+/// `x0, x1, x2, u, b` are monotone (`g` looks convex or concave on `[x0, b]`), the answer is
+/// `(b, gb)`, which the caller's sample already has: a `g` convex or concave on `[x0, b]`
+/// peaks there at `b`, and a `g` unimodal on the bracket (what Brent's method assumes) has its
+/// maximum in `[u, b]` — within Brent's abscissa tolerance of `b` — since a maximum at
+/// `p < u` would make `g` fall from `u` to `b`. Otherwise Brent's method goes on from `x0`
+/// exactly as [`maximize`] would (its next points on a rising `g` are `x1` and `x2`, not
+/// evaluated again): the same iterates, the same answer, so an interior maximum that
+/// [`maximize`] finds is found too.
+pub fn maximize_to_end<G: FnMut(f64) -> f64>(
+    mut g: G,
+    a: f64,
+    b: f64,
+    gb: f64,
+    tol: f64,
+    max_iter: usize,
+) -> (f64, f64) {
+    let x0 = a + CGOLD * (b - a);
+    let g0 = g(x0);
+    let x1 = x0 + CGOLD * (b - x0);
+    let g1 = g(x1);
+    let x2 = x1 + CGOLD * (b - x1);
+    let u = b - tol;
+    let mut g2 = None;
+    if g0 <= g1 && u > x2 {
+        let v2 = g(x2);
+        g2 = Some(v2);
+        let gu = g(u);
+        // The secants' slopes, rising and monotone: `g` looks convex or concave on [x0, b].
+        let s = [
+            (g1 - g0) / (x1 - x0),
+            (v2 - g1) / (x2 - x1),
+            (gu - v2) / (u - x2),
+            (gb - gu) / (b - u),
+        ];
+        let up = s.windows(2).all(|w| w[0] <= w[1]);
+        let down = s.windows(2).all(|w| w[0] >= w[1]);
+        if g1 <= v2 && v2 <= gu && gu < gb && (up || down) {
+            return (b, gb);
+        }
+    }
+    // Brent's next points from x0 on a rising `g` are x1 and x2: their values are known.
+    let mut known = [Some((x1, g1)), g2.map(|v| (x2, v))].into_iter().flatten();
+    let mut next = known.next();
+    let replay = |x: f64| match next {
+        Some((k, v)) if k.to_bits() == x.to_bits() => {
+            next = known.next();
+            v
+        }
+        _ => {
+            next = None;
+            g(x)
+        }
+    };
+    maximize_from(replay, a, b, Some((x0, g0)), tol, max_iter)
 }
 
 #[cfg(test)]
@@ -231,5 +309,72 @@ mod tests {
         // A non-parabolic peak still converges.
         let (x, _) = maximize(|x: f64| (-(x - 0.7).abs()).exp(), 0.0, 1.0, 1e-9, 200);
         assert!((x - 0.7).abs() < 1e-8);
+    }
+
+    /// A function rising into the bracket's end: the end in 4 evaluations (Brent's method
+    /// takes ≈ 18 golden sections onto it), a lower point never returned.
+    #[test]
+    fn a_maximum_at_the_end_is_found_in_four_evaluations() {
+        for g in [|x: f64| x * x, |x: f64| x.sqrt(), |x: f64| (3.0 * x).sin()] {
+            let (a, b, tol) = (0.2, 0.5, 1e-4 * 0.3);
+            let mut calls = 0;
+            let (x, v) = maximize_to_end(
+                |x| {
+                    calls += 1;
+                    g(x)
+                },
+                a,
+                b,
+                g(b),
+                tol,
+                100,
+            );
+            assert_eq!((x, v), (b, g(b)));
+            assert_eq!(calls, 4);
+            let mut brent = 0;
+            let (xb, vb) = maximize(
+                |x| {
+                    brent += 1;
+                    g(x)
+                },
+                a,
+                b,
+                tol,
+                100,
+            );
+            assert!(brent >= 15 && b - xb <= 2.0 * tol && vb < v, "{brent} {xb} {vb}");
+        }
+    }
+
+    /// An interior hump above a rising end: found wherever Brent's method finds it, to the
+    /// same point. The humps' centres sweep the bracket; `gb` is the end's value.
+    #[test]
+    fn an_interior_maximum_next_to_a_rising_end_is_found() {
+        let mut found = 0;
+        for k in 1..80 {
+            let centre = k as f64 / 80.0;
+            for width in [0.03, 0.05, 0.1, 0.15, 0.4] {
+                // A hump of height 1.5 over a ramp rising to 1 at the end.
+                let g = |x: f64| x + 1.5 * (-((x - centre) / width).powi(2)).exp();
+                let (b, tol) = (1.0, 1e-4);
+                let sup = (0..=100_000)
+                    .map(|i| g(i as f64 / 100_000.0))
+                    .fold(f64::MIN, f64::max);
+                let brent = maximize(g, 0.0, b, tol, 100);
+                let ours = maximize_to_end(g, 0.0, b, g(b), tol, 100);
+                if brent.1 > g(b) {
+                    // Brent's method found the hump: so does the end-first search, exactly.
+                    assert_eq!(ours, brent, "centre {centre}, width {width}");
+                    assert!(
+                        ours.1 >= sup * (1.0 - 1e-5),
+                        "centre {centre}, width {width}: {ours:?}, {sup}"
+                    );
+                    found += 1;
+                } else {
+                    assert!(ours.1 >= brent.1, "centre {centre}, width {width}");
+                }
+            }
+        }
+        assert!(found >= 250, "{found} humps found");
     }
 }
