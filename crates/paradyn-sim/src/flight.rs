@@ -2581,8 +2581,9 @@ fn state_at<const N: usize, D: Interpolant<N>>(steps: &[Option<&D>; 3], t: f64) 
 
 /// The jerk `|da/dt|` of the solution through `(t, y)`: the derivative of
 /// `φ(s) = a(t + s, y + s·f(t, y))` at `s = 0` (φ′(0) is da/dt along the flow), by a central
-/// difference, or a one-sided three-point one within `3δ` of the piece's ends `[lo, hi]` so
-/// that only the piece's own smooth right-hand side is used. `δ = 1e-6·max(1, |t|)` s.
+/// difference, or a one-sided three-point one (the centre and two points on the piece's side)
+/// within `δ` of the piece's ends `[lo, hi]`, so that only the piece's own smooth right-hand
+/// side is used. `δ = 1e-6·max(1, |t|)` s.
 fn jerk_at<const N: usize>(
     cfg: &Config,
     env: &Env,
@@ -2623,15 +2624,17 @@ fn jerk_with<const N: usize>(
             [dy[2], dy[3], dy[IVY]]
         }
     };
-    // One-sided: a quadratic through s = ±d, ±2d, ±3d, not through the centre, whose state
-    // may lie a rounding error on the far side of a wind-table knot at a root.
+    // One-sided: the quadratic through s = 0, ±d, ±2d. The centre's acceleration is `f`'s,
+    // the piece's own right-hand side there (its wind band is the piece's, frozen, so a state
+    // a rounding error past a wind-table knot at a root is still on the piece's side).
     let j: [f64; 3] = if t - d >= lo && t + d <= hi {
         let (p, m) = (acc(d), acc(-d));
         std::array::from_fn(|i| (p[i] - m[i]) / (2.0 * d))
     } else {
-        let e = if t + 3.0 * d <= hi { d } else { -d };
-        let (p1, p2, p3) = (acc(e), acc(2.0 * e), acc(3.0 * e));
-        std::array::from_fn(|i| (-2.5 * p1[i] + 4.0 * p2[i] - 1.5 * p3[i]) / e)
+        let e = if t + 2.0 * d <= hi { d } else { -d };
+        let a0 = [f[2], f[3], if N == PLANAR { 0.0 } else { f[IVY] }];
+        let (p1, p2) = (acc(e), acc(2.0 * e));
+        std::array::from_fn(|i| (-1.5 * a0[i] + 2.0 * p1[i] - 0.5 * p2[i]) / e)
     };
     if N == PLANAR {
         (j[0] * j[0] + j[1] * j[1]).sqrt()
