@@ -5,18 +5,26 @@
 //! height (the feasible end of the final bracket). It is *the* lowest feasible height in the
 //! range when the feasible heights form one interval reaching the top of the range, `[H, to]`
 //! — the case for a sequence whose last canopy is open well before impact, where a higher
-//! release only lengthens the descent under it. When the feasible set has windows (see
-//! [`crate::search`]), bisection finds *a* feasibility change, which may lie above a lower
-//! feasible window that [`crate::min_altitude`] would find; callers that cannot rule that out
-//! check their answers (the batch Monte Carlo flies every sample again at its bound).
+//! release only lengthens the descent under it — and then it is plain bisection's answer to
+//! the last bit (of `guess ± guess_half_width` when `H` lies inside, else of the range). When
+//! the feasible set has windows (see [`crate::search`]), bisection finds *a* feasibility
+//! change, which may lie above a lower feasible window that [`crate::min_altitude`] would
+//! find; callers that cannot rule that out check their answers (the batch Monte Carlo flies
+//! every sample again at its bound).
 //!
-//! **Cost.** Two flights (the top and the bottom of the range), two more when a `guess` is
-//! given and brackets the answer, then `⌈log₂(width/tolerance)⌉` bisection flights (at most
-//! [`MAX_BISECTIONS`]): about 16 for 10 m..5000 m at 1 cm, about 14 with a good guess,
-//! against about 60 for the scan.
+//! **Cost.** The top of the range, then, with a `guess`, the bisection of the guessed
+//! bracket closed by the secant of the worst slack on bisection's own values (see
+//! [`super::closing`]): its first probe is the guess itself, and the bracket's ends are flown
+//! only when the change lies next to one of them (when it is outside, the bracket's end is
+//! flown on the wrong side and the search goes on over the range). Without a guess, or
+//! outside it, the bottom of the range and the bisection of the range, closed the same way.
+//! At most [`MAX_BISECTIONS`] bisection steps. Measured on the review's Monte Carlo
+//! (200 m..1500 m at 0.5 m, the nominal answer as the guess): see the README's *Designer
+//! (issue 12)*.
 use paradyn_sim::model::Param;
 use serde::Serialize;
 
+use super::closing::{close, close_between, Ends, Flown, Probes};
 use crate::error::{DesignError, Result};
 use crate::variant::{Evaluator, Setting};
 
@@ -72,13 +80,28 @@ pub fn bisect_min_altitude(ev: &Evaluator<'_>, options: &BisectOptions) -> Resul
         ));
     }
     let at = |h: f64| [Setting::new(RELEASE, Param::RELEASE_ALTITUDE, h)];
-    let feasible = |h: f64| ev.feasible(&at(h));
+    let probe = |h: f64| match ev.fly(&at(h)) {
+        Ok(a) => Probe {
+            h,
+            feasible: a.feasible(),
+            slack: a.evaluation.worst_slack,
+        },
+        Err(_) => Probe {
+            h,
+            feasible: false,
+            slack: f64::NAN,
+        },
+    };
     let top = match ev.variant(&at(to)) {
         Ok(m) => ev.assess(&m, String::new).map_err(|e| e.into_sim()),
         Err(e) => Err(e.into_sim()),
     };
-    match top {
-        Ok(a) if a.feasible() => {}
+    let top = match top {
+        Ok(a) if a.feasible() => Probe {
+            h: to,
+            feasible: true,
+            slack: a.evaluation.worst_slack,
+        },
         Ok(a) => {
             return Err(DesignError::NoFeasibleHeight {
                 top: to,
@@ -93,28 +116,49 @@ pub fn bisect_min_altitude(ev: &Evaluator<'_>, options: &BisectOptions) -> Resul
                 failure: e,
             })
         }
-    }
-    if feasible(from) {
-        return Ok(from);
-    }
-    let (mut lo, mut hi) = (from, to);
+    };
+    let fly = |xs: &[f64]| Ok::<_, DesignError>(xs.iter().map(|&h| probe(h)).collect());
     if let Some(g) = options.guess {
         let w = options.guess_half_width;
         let (a, b) = ((g - w).max(from), (g + w).min(to));
-        if a > from && b < to && !feasible(a) && feasible(b) {
-            lo = a;
-            hi = b;
+        if a > from && b < to {
+            // The guessed bracket's ends are flown only where the change lies next to one.
+            let ends = Ends {
+                values: (a, b),
+                low_side_feasible: false,
+            };
+            if let Some((_, hi, _)) =
+                close_between(ends, (None, None), tol, MAX_BISECTIONS, Probes::One, fly)?
+            {
+                return Ok(hi.h);
+            }
         }
     }
-    let mut iters = 0;
-    while hi - lo > tol && iters < MAX_BISECTIONS {
-        let mid = 0.5 * (lo + hi);
-        if feasible(mid) {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-        iters += 1;
+    let bottom = probe(from);
+    if bottom.feasible {
+        return Ok(from);
     }
-    Ok(hi)
+    let (_, hi, _) = close(bottom, top, tol, MAX_BISECTIONS, Probes::One, fly)?;
+    Ok(hi.h)
+}
+
+/// One flown height: feasible (a rejected height or a failed flight is not), and the worst
+/// relative slack (NaN when the flight failed).
+#[derive(Debug, Clone)]
+struct Probe {
+    h: f64,
+    feasible: bool,
+    slack: f64,
+}
+
+impl Flown for Probe {
+    fn x(&self) -> f64 {
+        self.h
+    }
+    fn feasible(&self) -> bool {
+        self.feasible
+    }
+    fn worst_slack(&self) -> f64 {
+        self.slack
+    }
 }

@@ -47,6 +47,7 @@ use crate::error::{DesignError, DesignOption, Result};
 use crate::variant::{Evaluator, Setting};
 
 mod bisect;
+mod closing;
 mod scan;
 
 pub use bisect::{bisect_min_altitude, BisectOptions, MAX_BISECTIONS};

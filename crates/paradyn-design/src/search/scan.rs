@@ -5,6 +5,7 @@ use paradyn_sim::model::Param;
 use paradyn_sim::Summary;
 use rayon::prelude::*;
 
+use super::closing::{self, secant_root, Flown, Probes};
 use super::{BestInfeasible, Crossing, Direction, Extreme, ScanOptions, ScanRow, SearchReport, WarmStart};
 use crate::constraints::Evaluation;
 use crate::error::{DesignError, DesignOption, Result};
@@ -28,6 +29,18 @@ pub(crate) struct Line<'a> {
     pub param: Param,
     pub label: &'a str,
     pub unit: &'static str,
+}
+
+impl Flown for Sample {
+    fn x(&self) -> f64 {
+        self.x
+    }
+    fn feasible(&self) -> bool {
+        self.eval.feasible
+    }
+    fn worst_slack(&self) -> f64 {
+        self.eval.worst_slack
+    }
 }
 
 impl Line<'_> {
@@ -335,13 +348,10 @@ fn bisect_change(
     Ok((crossing, feas.clone()))
 }
 
-/// Plain bisection of `a`–`b` to `tolerance`: the final ends, and whether it got there.
-///
-/// Each round flies the midpoint and, while the bracket needs at least two more halvings and
-/// the worst slack's secant says on which side of the midpoint the change lies, the midpoint
-/// of that half too (the two in parallel): the point the next halving flies when the secant is
-/// right, one flight more when it is wrong. Every point used is the one a one-at-a-time
-/// bisection flies, computed the same way, so the final bracket is its bracket to the last bit.
+/// Bisection of `a`–`b` to `tolerance`: the final ends, and whether it got there. Closed by
+/// [`closing::close`] on plain bisection's own values (its final bracket to the last bit
+/// where the feasibility changes once inside), flying both ends of the first predicted
+/// final bracket in parallel.
 fn bisect_plain(
     line: &Line<'_>,
     a: &Sample,
@@ -349,40 +359,20 @@ fn bisect_plain(
     tolerance: f64,
     budget: &mut Budget<'_>,
 ) -> Result<(Sample, Sample, bool)> {
-    let (mut l, mut u) = (a.clone(), b.clone());
-    let mut iters = 0;
-    while u.x - l.x > tolerance {
-        if iters >= MAX_BISECTIONS {
-            return Ok((l, u, false));
-        }
-        let m = 0.5 * (l.x + u.x);
-        let next =
-            next_midpoint(&l, &u, m, tolerance).filter(|_| iters + 2 <= MAX_BISECTIONS && budget.has_room(2));
-        let xs: Vec<(f64, Option<usize>)> = std::iter::once(m).chain(next).map(|x| (x, None)).collect();
-        budget.take(xs.len())?;
-        for p in line.many(&xs)? {
-            // The second point is used only where the first put the next midpoint.
-            if p.x != 0.5 * (l.x + u.x) || u.x - l.x <= tolerance {
-                continue;
-            }
-            iters += 1;
-            if p.eval.feasible == l.eval.feasible {
-                l = p;
-            } else {
-                u = p;
-            }
-        }
-    }
-    Ok((l, u, true))
-}
-
-/// The midpoint of the half of `l`–`u` (split at `m`) that the zero of the worst relative
-/// slack's secant falls in, when that half is still wider than `tolerance` (so bisection
-/// flies it next) and both ends' slacks are finite and agree in sign with their feasibility.
-fn next_midpoint(l: &Sample, u: &Sample, m: f64, tolerance: f64) -> Option<f64> {
-    let root = secant_root((l.x, l), (u.x, u))?;
-    let (lo, hi) = if root < m { (l.x, m) } else { (m, u.x) };
-    (hi - lo > tolerance).then_some(0.5 * (lo + hi))
+    let fly = |xs: &[f64]| {
+        let n = if budget.has_room(xs.len()) { xs.len() } else { 1 };
+        budget.take(n)?;
+        let at: Vec<(f64, Option<usize>)> = xs[..n].iter().map(|&x| (x, None)).collect();
+        line.many(&at)
+    };
+    closing::close(
+        a.clone(),
+        b.clone(),
+        tolerance,
+        MAX_BISECTIONS,
+        Probes::PairFirst,
+        fly,
+    )
 }
 
 /// The values the cold search's bisection ends on: `lo + k·δ`, `δ` the grid step halved until
@@ -511,21 +501,6 @@ fn predicted_index(b: &LatticeBracket) -> Option<u64> {
 fn secant_index((i, a): (u64, &Sample), (j, b): (u64, &Sample)) -> Option<u64> {
     let k = secant_root((i as f64, a), (j as f64, b))?;
     Some((k.round() as u64).clamp(i + 1, j - 1))
-}
-
-/// Where the secant of the worst relative slack through `(x_a, a)` and `(x_b, b)` is zero,
-/// when both slacks are finite, differ, and agree in sign with their feasibility.
-fn secant_root((xa, a): (f64, &Sample), (xb, b): (f64, &Sample)) -> Option<f64> {
-    let agrees = |p: &Sample| {
-        let f = p.eval.worst_slack;
-        f.is_finite() && (f >= 0.0) == p.eval.feasible
-    };
-    let (fa, fb) = (a.eval.worst_slack, b.eval.worst_slack);
-    if !(agrees(a) && agrees(b)) || fa == fb {
-        return None;
-    }
-    let x = xa + (xb - xa) * fa / (fa - fb);
-    x.is_finite().then_some(x)
 }
 
 /// The answer of a search: its value, the sample there, the binding constraints, and
