@@ -338,9 +338,8 @@ pub fn min_altitude(
 /// flies the previous search's seeds (the two ends of each interval it closed at a change of
 /// feasibility or discrete state below its answer) together with every grid value below
 /// them, continues bottom-up on the grid only when none is feasible, refines with the same
-/// test as the cold scan, and bisects the change from the previous answer: the two values of
-/// the bisection's final spacing at and just below it first ([`SearchReport::flights`] counts
-/// them all).
+/// test as the cold scan, and bisects the change from the previous answer: the value of the
+/// bisection's final spacing at it first ([`SearchReport::flights`] counts them all).
 ///
 /// **Guarantee: the same as the cold search.** The samples it ends with satisfy the scan's
 /// stopping rule below the answer (every grid value below the lowest feasible sample flown,

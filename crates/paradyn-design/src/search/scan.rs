@@ -404,9 +404,9 @@ impl Lattice {
 }
 
 /// Bisection of `a`–`b` on the lattice of the cold bisection's final values, starting from
-/// the two of them at and just below `hint` (flown together): when the change has not moved
-/// past them, 2 flights; otherwise the narrowed bracket is closed on the same values, each
-/// probe at the predicted change ([`predicted_index`]: from the feasible side once two
+/// the one at `hint` (the previous answer; the value just below it is not flown with it: in
+/// the 3-variable optimisation the change had moved past that pair in 861 of 914 searches);
+/// then the narrowed bracket is closed on the same values, each probe at the predicted change ([`predicted_index`]: from the feasible side once two
 /// feasible values are known), a midpoint whenever the last three probes did not halve the
 /// bracket. The final bracket is two neighbouring values, so where the feasibility changes
 /// once in `a`–`b` the answer is the cold search's, whatever the hint, the probes and
@@ -424,16 +424,10 @@ fn bisect_from_hint(
         feasible_before: None,
     };
     let j = lattice.index(hint);
-    let pair: Vec<u64> = [j.saturating_sub(1), j]
-        .into_iter()
-        .filter(|&k| k > ends.lo.0 && k < ends.hi.0)
-        .collect();
-    budget.take(pair.len())?;
-    let xs: Vec<(f64, Option<usize>)> = pair.iter().map(|&k| (lattice.at(k), None)).collect();
-    for (m, &k) in line.many(&xs)?.into_iter().zip(&pair) {
-        if k > ends.lo.0 && k < ends.hi.0 {
-            ends.narrow(k, m);
-        }
+    if j > ends.lo.0 && j < ends.hi.0 {
+        budget.take(1)?;
+        let m = line.at(lattice.at(j))?;
+        ends.narrow(j, m);
     }
     let mut gaps: Vec<u64> = Vec::new();
     while ends.hi.0 > ends.lo.0 + 1 {
