@@ -25,6 +25,7 @@
 //! `H_(r)` meets the limits with probability at least `q`, with that confidence. The study
 //! checks that claim directly: it flies every sample again at `H_(r)` and reports the
 //! fraction breaking a limit with its Wilson interval.
+mod csv_row;
 mod figures;
 mod min_height;
 mod record;
