@@ -37,7 +37,7 @@ pub(super) fn push_f64(out: &mut Vec<u8>, x: f64) {
     relay(out, x, s);
 }
 
-/// The exponent of the lowest set bit of `|x| = m·2^e` (`m` odd; `x` finite, not zero) and `m`.
+/// `(m, e)` with `|x| = m·2^e` and `m` odd (`x` finite, not zero).
 fn odd_significand(x: f64) -> (u64, i64) {
     let bits = x.abs().to_bits();
     let (biased, fraction) = (bits >> 52, bits & ((1 << 52) - 1));
@@ -50,7 +50,7 @@ fn odd_significand(x: f64) -> (u64, i64) {
     (m >> tz, e + i64::from(tz))
 }
 
-/// `e` of [`odd_significand`].
+/// `e` of [`odd_significand`]: the exponent of the lowest set bit of `x`.
 fn lowest_bit(x: f64) -> i64 {
     odd_significand(x).1
 }
@@ -107,8 +107,8 @@ fn relay(out: &mut Vec<u8>, x: f64, s: &[u8]) {
 
 /// `|x|` is exactly `(D + 1/2)·10^q`, `D` the integer of zmij's decimal digits `d` (at most
 /// 17): the two candidates `D` and `D + 1` are equally near, and zmij chose `D`. With
-/// `|x| = m·2^e` (`m` odd, [`odd_significand`]) and `2D + 1` odd that is `e + 1 = q` and `m = (2D + 1)·5^(-q)`
-/// for `q < 0`, so `5^(-q) ≤ 2D + 1 < 2·10^17` and `-q ≤ 24`. For `q ≥ 0` it cannot happen:
+/// `|x| = m·2^e` (`m` odd, [`odd_significand`]) and `2D + 1` odd that is `e + 1 = q` and
+/// `m = (2D + 1)·5^(-q)` for `q < 0`, so `5^(-q) ≤ 2D + 1 < 2·10^17` and `-q ≤ 24`. For `q ≥ 0` it cannot happen:
 /// `x` would be a multiple of `2^(q-1)`, its rounding interval at most `±2^(q-2)` wide,
 /// narrower than the distance `10^q/2` to `D`, which would then not read back as `x`.
 fn is_lower_tie(x: f64, d: &[u8], q: i64) -> bool {
