@@ -17,7 +17,9 @@
 //! is the designer's: `H_i` is feasible and within the tolerance above an infeasible height;
 //! it is the lowest feasible height when the feasible heights above it form one interval
 //! reaching the top of the range (for this model, a higher release only lengthens the descent
-//! under the open drag chute), and about 16 flights instead of the scan's 60. The estimate is
+//! under the open drag chute), and about 6 flights per sample instead of the scan's 60 (the
+//! search alone, on the review's dispersions, 2026-12-25; the bracket is closed by
+//! `paradyn_design`'s secant on plain bisection's values). The estimate is
 //! the empirical `q`-quantile of `H_i`; its
 //! one-sided upper confidence bound is the order statistic `H_(r)` with the smallest rank `r`
 //! such that `P(Binomial(N, q) ≤ r − 1) ≥ confidence` (distribution-free). If feasibility in
