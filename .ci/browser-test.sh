@@ -6,7 +6,8 @@
 #     heading ends within the first 800 px (data-first-section-heading-bottom); a screenshot of
 #     that screen is written (to $SCREENSHOT if set);
 #  3. it prints: --print-to-pdf (A4 and Letter) gives at least one page and the PDF's text
-#     (pdftotext, poppler-utils) holds every column heading of every table in report.html.
+#     (pdftotext, poppler-utils) holds every column heading of every table in report.html,
+#     and its first page holds the verdict's heading.
 #
 #   bash .ci/browser-test.sh [REPORT_DIR]
 #
@@ -123,6 +124,12 @@ for PAPER in A4 Letter; do
       MISSING=$((MISSING + 1))
     fi
   done < "$HEADS"
+  # The printed review leads with its verdict too: the first page holds the verdict's heading
+  # (a verdict box kept whole once pushed it to page 2 on Letter, leaving page 1 a bare title).
+  if ! pdftotext -f 1 -l 1 "$PDF" - | grep -q "Verdict:"; then
+    echo "browser-test: FAIL: the first printed page ($PAPER) does not hold the verdict" >&2
+    FAIL=1
+  fi
   if [ "${PAGES:-0}" -ge 1 ] && [ "$MISSING" -eq 0 ]; then
     echo "browser-test: ok: printed on $PAPER: $PAGES pages, all $NHEADS column headings present"
   else

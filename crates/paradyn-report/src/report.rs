@@ -648,7 +648,7 @@ figure{margin:1em 0}figure svg{max-width:100%;height:auto;border:1px solid #eee}
 @page{margin:12mm}\
 @media print{body{max-width:none;margin:0;padding:0;font-size:10pt}.table{overflow:visible}\
 table{width:100%;table-layout:fixed;font-size:7pt}th,td{overflow-wrap:anywhere;word-break:break-word;padding:1px 3px}\
-tr,figure,.verdict{break-inside:avoid}h2{break-after:avoid}figure svg{max-height:120mm;width:auto}}";
+tr,figure,.verdict li{break-inside:avoid}h2{break-after:avoid}figure svg{max-height:120mm;width:auto}}";
 
 /// Checks every inline figure has a size and drawn content, and records the result on <body>
 /// (`data-figures="ok"`, `data-figures-count`), for the headless-browser test.
