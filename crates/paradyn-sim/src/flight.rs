@@ -1583,39 +1583,32 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
             let (t_old, y_old, f_old) = ode.point();
             let t_step = grading.map_or(t_next, |g| g.step_end(t_old).min(t_next));
-            let mut dense = step_within_atmosphere(&mut ode, t_step, cfg, env, aux)?;
-            // aux is filled below at the point where this step ends (step end or root).
+            // The step's dense output goes straight into the ring of the piece's steps (one
+            // copy of it per step); aux is filled below at the point where this step ends (step
+            // end or root).
+            let dense = step_onto(&mut ode, t_step, cfg, env, aux, &mut track.steps)?;
             let (t_new, y_new, _) = ode.point();
             let root = self.earliest_root(
                 cfg,
                 env,
-                &track,
+                &track.roots,
                 &b.heights,
-                &dense,
+                dense,
                 (t_old, &y_old),
                 (t_new, &y_new),
             );
             let (t_end, y_end, stop) = match root {
                 Some(root) => {
                     let start = (t_old, y_old, f_old);
-                    let (tr, yr) = land_on_root(
-                        &mut ode,
-                        cfg,
-                        env,
-                        aux,
-                        root,
-                        start,
-                        t_next,
-                        &mut track.steps,
-                        &mut dense,
-                    )?;
+                    let (tr, yr) =
+                        land_on_root(&mut ode, cfg, env, aux, root, start, t_next, &mut track.steps)?;
                     (tr, yr, Some(root.1))
                 }
                 // `aux` already holds the full evaluation at (t_new, y_new).
                 None => (t_new, y_new, (t_new >= t_next).then_some(Stop::Breakpoint)),
             };
             let last = stop.is_some();
-            self.step_peaks(cfg, env, &mut b, &mut track, &dense, (t_old, t_end), last, aux);
+            self.step_peaks(cfg, env, &mut b, &mut track, (t_old, t_end), last, aux);
             self.step_jerk(
                 cfg,
                 env,
@@ -1626,10 +1619,10 @@ impl<'a, const N: usize> Sim<'a, N> {
                 &mut b.evals,
             );
             if self.sampling > 0 {
-                self.sample_step(cfg, env, &b, &track, &dense, (t_old, &y_old), (t_end, &y_end));
+                self.sample_step(cfg, env, &b, &track, (t_old, &y_old), (t_end, &y_end));
             }
             if self.opts.trajectory {
-                self.step_rows(cfg, env, &dense, t_old, (t_end, &y_end), stop, aux);
+                self.step_rows(cfg, env, &track.steps, t_old, (t_end, &y_end), stop, aux);
             }
             if let Some(why) = stop {
                 self.stats = add(self.stats, ode.work());
@@ -1736,18 +1729,20 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
         PieceTrack {
             t_piece,
-            y_start: self.y,
-            retro: is_retro(cfg),
-            awaiting_air: self.chutes.iter().any(|c| {
-                matches!(
-                    c.phase,
-                    Phase::Deployed {
-                        waiting_for_air: true,
-                        ..
-                    }
-                )
-            }),
-            stall: stall_speed(self.m.solver.atol),
+            roots: PieceRoots {
+                y_start: self.y,
+                retro: is_retro(cfg),
+                awaiting_air: self.chutes.iter().any(|c| {
+                    matches!(
+                        c.phase,
+                        Phase::Deployed {
+                            waiting_for_air: true,
+                            ..
+                        }
+                    )
+                }),
+                stall: stall_speed(self.m.solver.atol),
+            },
             steps: Ring::default(),
             prev_acc: [aux.ax, aux.ah, aux.ay],
             jhist: [f64::NEG_INFINITY, j0],
@@ -1764,7 +1759,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &self,
         cfg: &Config,
         env: &Env,
-        track: &PieceTrack<D, N>,
+        track: &PieceRoots<N>,
         heights: &[(usize, f64)],
         dense: &D,
         (t_old, y_old): (f64, &[f64; N]),
@@ -1850,7 +1845,6 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         b: &mut Buffers<N>,
         track: &mut PieceTrack<D, N>,
-        dense: &D,
         (t_old, t_end): (f64, f64),
         last: bool,
         aux: &Aux,
@@ -1867,8 +1861,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         };
         track.chord = da2.sqrt() / (t_end - t_old).max(1e-300);
         track.prev_acc = [aux.ax, aux.ah, aux.ay];
-        let steps = &mut track.steps;
-        steps.push(*dense);
+        // The step's dense output is the ring's newest already ([`step_onto`]).
+        let steps = &track.steps;
         const NONE: f64 = f64::NEG_INFINITY;
         for q in 0..b.tracked.len() {
             if !b.tracked[q].on {
@@ -1941,10 +1935,13 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         b: &Buffers<N>,
         track: &PieceTrack<D, N>,
-        dense: &D,
         (t_old, y_old): (f64, &[f64; N]),
         (t_end, y_end): (f64, &[f64; N]),
     ) {
+        // The step's dense output: the ring's newest (after a step the ring is never empty).
+        let Some(dense) = track.steps.newest() else {
+            return;
+        };
         let n = self.sampling;
         let mut scratch = self.new_aux();
         for j in 0..=n {
@@ -1986,7 +1983,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        dense: &D,
+        steps: &Ring<D>,
         t_old: f64,
         (t_end, y_end): (f64, &[f64; N]),
         stop: Option<Stop>,
@@ -1997,7 +1994,10 @@ impl<'a, const N: usize> Sim<'a, N> {
         while self.next_output <= t_end && guard < 10_000_000 {
             let to = self.next_output;
             if to > t_old {
-                let yy = dense.at(to);
+                // The step's dense output: the ring's newest (never empty after a step).
+                let Some(yy) = steps.newest().map(|d| d.at(to)) else {
+                    break;
+                };
                 let mut a2 = self.new_aux();
                 let mut dy = [0.0; N];
                 rhs(cfg, env, to, &yy, &mut dy, &mut a2);
@@ -2296,6 +2296,22 @@ impl<'a, const N: usize> Sim<'a, N> {
 struct PieceTrack<D, const N: usize> {
     /// Start of the piece.
     t_piece: f64,
+    /// What [`Sim::earliest_root`] needs besides the step (a field of its own, borrowed
+    /// beside the ring that holds the step's dense output).
+    roots: PieceRoots<N>,
+    /// The dense outputs of the last three steps (the newest the current step's, from
+    /// [`step_onto`]).
+    steps: Ring<D>,
+    /// `(ax, ah, ay)` at the last step end.
+    prev_acc: [f64; 3],
+    /// The jerk's last two samples (the piece's start value, then step chords).
+    jhist: [f64; 2],
+    /// The chord `|Δa|/Δt` of the last step.
+    chord: f64,
+}
+
+/// The piece's constants of the root search ([`Sim::earliest_root`]).
+struct PieceRoots<const N: usize> {
     /// State at the start of the piece.
     y_start: [f64; N],
     /// A backward thrust above the weight ([`is_retro`]): the stall threshold is a root.
@@ -2304,14 +2320,6 @@ struct PieceTrack<D, const N: usize> {
     awaiting_air: bool,
     /// [`stall_speed`] of the solver's `atol`.
     stall: f64,
-    /// The dense outputs of the last three steps.
-    steps: Ring<D>,
-    /// `(ax, ah, ay)` at the last step end.
-    prev_acc: [f64; 3],
-    /// The jerk's last two samples (the piece's start value, then step chords).
-    jhist: [f64; 2],
-    /// The chord `|Δa|/Δt` of the last step.
-    chord: f64,
 }
 
 /// Quantity `q` of an evaluation: the load factor (`q = 0`) or parachute `q − 1`'s load.
@@ -2351,16 +2359,41 @@ fn step_within_atmosphere<S: Stepper<N>, const N: usize>(
 ) -> Result<S::Dense> {
     let step = ode.step(t_end, &mut StepRhs::new(cfg, env, aux));
     let outside = std::mem::take(&mut aux.out_of_atmosphere);
+    step.map_err(|e| step_error(ode, env, e, outside))
+}
+
+/// [`step_within_atmosphere`] into `ring`: the step's dense output is moved into the ring's
+/// next slot straight from the stepper's result (not copied through the caller's frames) and
+/// a reference to it returned.
+#[inline(always)]
+fn step_onto<'r, S: Stepper<N>, const N: usize>(
+    ode: &mut S,
+    t_end: f64,
+    cfg: &Config,
+    env: &Env,
+    aux: &mut Aux,
+    ring: &'r mut Ring<S::Dense>,
+) -> Result<&'r S::Dense> {
+    let step = ode.step(t_end, &mut StepRhs::new(cfg, env, aux));
+    let outside = std::mem::take(&mut aux.out_of_atmosphere);
     match step {
-        Ok(d) => Ok(d),
-        Err(_) if outside => {
-            let (time, y, _) = ode.point();
-            Err(Error::OutOfAtmosphere {
-                time,
-                altitude: y[1] + env.atm.ground_elevation(),
-            })
+        Ok(d) => Ok(ring.push(d)),
+        Err(e) => Err(step_error(ode, env, e, outside)),
+    }
+}
+
+/// The error of a failed step: [`Error::OutOfAtmosphere`] at the last accepted point when its
+/// attempts probed above the atmosphere's top (`outside`), else the integrator's.
+#[cold]
+fn step_error<S: Stepper<N>, const N: usize>(ode: &S, env: &Env, e: ode::OdeError, outside: bool) -> Error {
+    if outside {
+        let (time, y, _) = ode.point();
+        Error::OutOfAtmosphere {
+            time,
+            altitude: y[1] + env.atm.ground_elevation(),
         }
-        Err(e) => Err(e.into()),
+    } else {
+        e.into()
     }
 }
 
@@ -2401,7 +2434,8 @@ impl Grading {
 /// Newton steps on `t` (`dh/dt = vh`), each a second-order Taylor step of the state over the
 /// tiny correction, bring it within 1 nm. Leaves `aux` holding the full evaluation at the
 /// returned point. A distance-law stage full lies inside a step that straddles the kink of
-/// `S*` at `τ = 1`, whose interpolant is poor there: the redone step's replaces `dense`.
+/// `S*` at `τ = 1`, whose interpolant is poor there: the redone step's replaces the step's
+/// own in `steps` (the ring's newest).
 #[allow(clippy::too_many_arguments)]
 fn land_on_root<S: Stepper<N>, const N: usize>(
     ode: &mut S,
@@ -2412,7 +2446,6 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
     (t_old, y_old, f_old): (f64, [f64; N], [f64; N]),
     t_next: f64,
     steps: &mut Ring<S::Dense>,
-    dense: &mut S::Dense,
 ) -> Result<(f64, [f64; N])> {
     let mut tr = tr0;
     ode.rewind(t_old, y_old, f_old);
@@ -2424,11 +2457,13 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
         }
         let d = step_within_atmosphere(ode, tr, cfg, env, aux)?;
         if stage_full {
-            // The redo may take several steps: the earlier ones join the ring.
+            // The redo may take several steps: the earlier ones join the ring (the first
+            // replaces the step's own, the ring's newest).
             if d.span().0 > t_old {
-                steps.push(*dense);
+                steps.push(d);
+            } else {
+                steps.replace_newest(d);
             }
-            *dense = d;
         }
         redone = true;
     }
@@ -2552,10 +2587,28 @@ impl<D> Default for Ring<D> {
 }
 
 impl<D> Ring<D> {
-    /// Add the newest step, dropping the oldest.
-    fn push(&mut self, d: D) {
-        self.slots[self.head] = Some(d);
-        self.head = (self.head + 1) % 3;
+    /// Add the newest step, dropping the oldest; returns it.
+    #[inline(always)]
+    fn push(&mut self, d: D) -> &D {
+        let slot = &mut self.slots[self.head];
+        self.head = if self.head == 2 { 0 } else { self.head + 1 };
+        slot.insert(d)
+    }
+
+    /// Replace the newest step (none yet: add it).
+    fn replace_newest(&mut self, d: D) {
+        let newest = if self.head == 0 { 2 } else { self.head - 1 };
+        match &mut self.slots[newest] {
+            Some(slot) => *slot = d,
+            None => {
+                self.push(d);
+            }
+        }
+    }
+
+    /// The newest step.
+    fn newest(&self) -> Option<&D> {
+        self.get(2)
     }
 
     /// Entry `i`: 0 the oldest, 2 the newest.
