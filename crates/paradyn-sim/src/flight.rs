@@ -329,8 +329,9 @@ struct StepRhs<'a> {
     cfg: &'a Config,
     env: &'a Env<'a>,
     aux: &'a mut Aux,
-    /// The last evaluation at a step's new point.
-    end: Point,
+    /// The last evaluation at a step's new point (`None` until the first: a one-byte
+    /// initialisation per step, not the whole point's).
+    end: Option<Point>,
 }
 
 impl<'a> StepRhs<'a> {
@@ -339,7 +340,7 @@ impl<'a> StepRhs<'a> {
             cfg,
             env,
             aux,
-            end: Point::default(),
+            end: None,
         }
     }
 }
@@ -351,11 +352,14 @@ impl<const N: usize> Rhs<N> for StepRhs<'_> {
     }
     #[inline]
     fn eval_step_end(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        self.end = rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
+        self.end = Some(rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true));
     }
     #[inline]
     fn step_accepted(&mut self) {
-        loads_at::<N>(self.cfg, &self.end, self.aux);
+        // Always after an `eval_step_end` ([`Rhs::step_accepted`]'s contract).
+        if let Some(end) = &self.end {
+            loads_at::<N>(self.cfg, end, self.aux);
+        }
     }
 }
 
@@ -519,10 +523,19 @@ fn rhs_core<const N: usize>(
 /// `aux`, from the evaluation `p` of [`rhs_core`].
 #[inline(always)]
 fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
-    for term in &cfg.terms {
+    let mut load = |term: &Term| {
         let f = term_load::<N>(cfg, term, p);
         aux.loads[term.chute] = f.max(0.0);
         aux.slack[term.chute] = f.min(0.0);
+    };
+    match cfg.sum {
+        Sum::Terms => cfg.terms.iter().for_each(load),
+        // At most one term (the common pieces): no loop.
+        _ => {
+            if let Some(term) = cfg.terms.first() {
+                load(term);
+            }
+        }
     }
     aux.rho = p.rho;
     aux.air_speed = p.va;
@@ -1284,17 +1297,22 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
     }
 
-    fn update_peaks(&mut self, t: f64, aux: &Aux, mass_now: f64) {
+    /// Count the evaluation `aux` at `t` in the peaks of the load factor and of the loads of
+    /// the piece's canopies with a stage in progress (filling or full): the terms of `cfg`, in
+    /// canopy order ([`Sim::config_into`]; the phases do not change within a piece).
+    fn update_peaks(&mut self, t: f64, aux: &Aux, cfg: &Config) {
         if aux.load_factor > self.peak_n.value {
             self.peak_n = Peak {
                 value: aux.load_factor,
                 time: t,
             };
         }
-        for (i, c) in self.chutes.iter_mut().enumerate() {
-            if c.phase.fill().is_none() {
+        let mass_now = cfg.mass;
+        for term in &cfg.terms {
+            let i = term.chute;
+            let Some(c) = self.chutes.get_mut(i) else {
                 continue;
-            }
+            };
             c.record.sample(aux.loads[i], t, mass_now);
             let s = aux.slack[i];
             if s < 0.0 {
@@ -1366,7 +1384,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             let mut dy = [0.0; N];
             rhs(cfg, &env, self.t, &self.y, &mut dy, &mut aux);
             self.check_aux(&aux)?;
-            self.update_peaks(self.t, &aux, cfg.mass);
+            self.update_peaks(self.t, &aux, cfg);
             if self.opts.trajectory {
                 self.piece_start_row(cfg, &aux, std::mem::take(&mut last_event_names));
             }
@@ -1514,8 +1532,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         still.load_factor = 1.0;
         still.loads.iter_mut().for_each(|l| *l = 0.0);
         still.slack.iter_mut().for_each(|l| *l = 0.0);
-        self.update_peaks(t0, &still, cfg.mass);
-        self.update_peaks(t_next, &still, cfg.mass);
+        self.update_peaks(t0, &still, cfg);
+        self.update_peaks(t_next, &still, cfg);
         if self.opts.trajectory {
             let dt = self.m.solver.output_interval;
             let mut guard = 0usize;
@@ -1850,7 +1868,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         aux: &Aux,
     ) {
         let mass = cfg.mass;
-        self.update_peaks(t_end, aux, mass);
+        self.update_peaks(t_end, aux, cfg);
         b.evals.clear();
         let prev = track.prev_acc;
         let da2 = (aux.ax - prev[0]).powi(2) + (aux.ah - prev[1]).powi(2);
