@@ -250,6 +250,21 @@ fn wind_at<const N: usize>(env: &Env, h: f64) -> ([f64; 2], [f64; 2]) {
     }
 }
 
+/// The environment of a piece starting at state `y` ([`Sim::env`]).
+fn env_at<'a, const N: usize>(m: &'a Model, track: &TrackWind, y: &[f64; N]) -> Env<'a> {
+    let (h, vh) = (y[1], y[3]);
+    Env {
+        atm: &m.atmosphere,
+        air: m.atmosphere.air(),
+        band: if N == PLANAR {
+            m.wind.band(h, vh)
+        } else {
+            track.band(h, vh)
+        },
+        calm: m.wind.is_calm(),
+    }
+}
+
 /// The air speed `Va = |v − w|` of state `y`.
 #[inline(always)]
 fn air_speed<const N: usize>(env: &Env, y: &[f64; N]) -> f64 {
@@ -523,17 +538,16 @@ fn rhs_core<const N: usize>(
 /// `aux`, from the evaluation `p` of [`rhs_core`].
 #[inline(always)]
 fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
-    let mut load = |term: &Term| {
-        let f = term_load::<N>(cfg, term, p);
-        aux.loads[term.chute] = f.max(0.0);
-        aux.slack[term.chute] = f.min(0.0);
-    };
     match cfg.sum {
-        Sum::Terms => cfg.terms.iter().for_each(load),
+        Sum::Terms => {
+            for term in &cfg.terms {
+                set_load::<N>(cfg, term, p, aux);
+            }
+        }
         // At most one term (the common pieces): no loop.
         _ => {
             if let Some(term) = cfg.terms.first() {
-                load(term);
+                set_load::<N>(cfg, term, p, aux);
             }
         }
     }
@@ -545,6 +559,14 @@ fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
     aux.ay = p.ay;
     aux.ah = p.ah;
     aux.load_factor = load_factor::<N>(p);
+}
+
+/// The load of one canopy of `term` at `p` and its slack-riser value into `aux`.
+#[inline(always)]
+fn set_load<const N: usize>(cfg: &Config, term: &Term, p: &Point, aux: &mut Aux) {
+    let f = term_load::<N>(cfg, term, p);
+    aux.loads[term.chute] = f.max(0.0);
+    aux.slack[term.chute] = f.min(0.0);
 }
 
 /// The load formula of one canopy of `term` at `p` (eq. 5):
@@ -880,17 +902,7 @@ impl<'a, const N: usize> Sim<'a, N> {
     /// The environment of a piece starting at the current state: the wind band it runs in
     /// is the one the store moves into from its height ([`Band`]).
     fn env(&self) -> Env<'a> {
-        let (h, vh) = (self.y[1], self.y[3]);
-        Env {
-            atm: &self.m.atmosphere,
-            air: self.m.atmosphere.air(),
-            band: if N == PLANAR {
-                self.m.wind.band(h, vh)
-            } else {
-                self.track.band(h, vh)
-            },
-            calm: self.m.wind.is_calm(),
-        }
+        env_at::<N>(self.m, self.track, &self.y)
     }
 
     fn air_speed(&self, y: &[f64; N]) -> f64 {
@@ -1047,8 +1059,10 @@ impl<'a, const N: usize> Sim<'a, N> {
     /// Time-law stage fulls and disreefs due now. True when a disreef changed a stage.
     fn advance_stages(&mut self) -> bool {
         let (t, h, path) = (self.t, self.y[1], self.path());
-        let env = self.env();
-        let y = self.y;
+        // The air speed a disreef starts its stage with (the environment only then: most
+        // instants have none).
+        let (m, track, y) = (self.m, self.track, self.y);
+        let va = || air_speed::<N>(&env_at(m, track, &y), &y);
         let mut disreefed = false;
         for (c, p) in self.chutes.iter_mut().zip(&self.m.parachutes) {
             if let Phase::Filling(fill) = c.phase {
@@ -1065,7 +1079,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                     Phase::Full(_) => fill.ratio,
                     _ => fill.fraction(t, path),
                 };
-                c.start_stage(p, fill.stage + 1, t, f, air_speed::<N>(&env, &y), path);
+                c.start_stage(p, fill.stage + 1, t, f, va(), path);
                 disreefed = true;
             }
         }
@@ -1882,12 +1896,13 @@ impl<'a, const N: usize> Sim<'a, N> {
         // The step's dense output is the ring's newest already ([`step_onto`]).
         let steps = &track.steps;
         const NONE: f64 = f64::NEG_INFINITY;
-        for q in 0..b.tracked.len() {
-            if !b.tracked[q].on {
+        for (q, tracked) in b.tracked.iter_mut().enumerate() {
+            if !tracked.on {
                 continue;
             }
-            let [a, c0] = b.tracked[q].hist;
+            let [a, c0] = tracked.hist;
             let c = tracked_sample(aux, q);
+            tracked.hist = [c0, c];
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
                 let lo = steps.get(1).map_or(t_old, |d| d.span().0);
@@ -1897,7 +1912,6 @@ impl<'a, const N: usize> Sim<'a, N> {
             if last && is_local_max(c0, c, NONE) && c + spread(c0, c, NONE) >= self.running_peak(q) {
                 self.refine_sample(cfg, env, steps, q, (t_old, t_end), Some(c), &mut b.evals, mass);
             }
-            b.tracked[q].hist = [c0, c];
         }
     }
 
@@ -2576,7 +2590,8 @@ fn maximize_in<G: FnMut(f64) -> f64>(
 
 /// `b` is a local maximum of the samples `a, b, c` (`−∞` stands for "no neighbour").
 fn is_local_max(a: f64, b: f64, c: f64) -> bool {
-    b.is_finite() && b >= a && b >= c && (b > a || b > c)
+    // The comparisons first (a rising or falling sequence fails one of them at once).
+    b >= c && b >= a && (b > a || b > c) && b.is_finite()
 }
 
 /// How much the samples around `b` vary: a bound of how far a smooth maximum between them
