@@ -331,10 +331,13 @@ fn rhs_light<const N: usize>(
     rhs_core::<N>(cfg, env, t, y, dy, aux, false);
 }
 
-/// The integrator's stages light; at a step's new point (`Rhs::eval_step_end`) the
-/// quantities the loads need are kept, and the loads and load factor are computed from them
-/// only when the step is accepted (`Rhs::step_accepted`), not on rejected tries: after an
-/// accepted step `aux` holds the loads and load factor at the step's end.
+/// The integrator's stages light; at an attempt's new point (`Rhs::eval_step_end`) the loads
+/// and the load factor are computed with the derivative, from the values in registers: the
+/// last such call of an accepted step is at its end ([`Rhs::eval_step_end`]'s contract), so
+/// after an accepted step `aux` holds the loads and load factor there. A rejected attempt's
+/// loads (a few per flight) are overwritten; keeping the evaluation's point to compute them
+/// only on acceptance (`Rhs::step_accepted`) cost more: 2.3 k instructions of a standard
+/// flight's 199 k to store and reload the point at every attempt.
 ///
 /// A stage above the atmosphere's top has a non-finite derivative, so the attempt is rejected
 /// and retried smaller (a trial stage may probe there; an accepted state never lies there);
@@ -344,19 +347,11 @@ struct StepRhs<'a> {
     cfg: &'a Config,
     env: &'a Env<'a>,
     aux: &'a mut Aux,
-    /// The last evaluation at a step's new point (`None` until the first: a one-byte
-    /// initialisation per step, not the whole point's).
-    end: Option<Point>,
 }
 
 impl<'a> StepRhs<'a> {
     fn new(cfg: &'a Config, env: &'a Env<'a>, aux: &'a mut Aux) -> Self {
-        Self {
-            cfg,
-            env,
-            aux,
-            end: None,
-        }
+        Self { cfg, env, aux }
     }
 }
 
@@ -367,14 +362,8 @@ impl<const N: usize> Rhs<N> for StepRhs<'_> {
     }
     #[inline]
     fn eval_step_end(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        self.end = Some(rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true));
-    }
-    #[inline]
-    fn step_accepted(&mut self) {
-        // Always after an `eval_step_end` ([`Rhs::step_accepted`]'s contract).
-        if let Some(end) = &self.end {
-            loads_at::<N>(self.cfg, end, self.aux);
-        }
+        let p = rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
+        loads_at::<N>(self.cfg, &p, self.aux);
     }
 }
 
