@@ -1836,21 +1836,24 @@ impl<'a, const N: usize> Sim<'a, N> {
                 );
             }
         }
-        // The airflow and stall thresholds, in that order (most pieces have neither).
-        let mut speed = |threshold: f64, why: Stop| {
-            consider(
-                va(y_old) - threshold,
-                va(y_new) - threshold,
-                &|t| va(&dense.at(t)) - threshold,
-                why,
-                f64::NAN,
-            );
-        };
-        if track.awaiting_air {
-            speed(AIRFLOW_START, Stop::Airflow);
-        }
-        if track.retro {
-            speed(track.stall, Stop::Stall);
+        // The airflow and stall thresholds, in that order (most pieces have neither: the
+        // closure is formed only for those that have one).
+        if track.awaiting_air || track.retro {
+            let mut speed = |threshold: f64, why: Stop| {
+                consider(
+                    va(y_old) - threshold,
+                    va(y_new) - threshold,
+                    &|t| va(&dense.at(t)) - threshold,
+                    why,
+                    f64::NAN,
+                );
+            };
+            if track.awaiting_air {
+                speed(AIRFLOW_START, Stop::Airflow);
+            }
+            if track.retro {
+                speed(track.stall, Stop::Stall);
+            }
         }
         root
     }
