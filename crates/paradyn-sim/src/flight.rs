@@ -1079,7 +1079,9 @@ impl<'a, const N: usize> Sim<'a, N> {
     fn start_fills(&mut self) -> bool {
         let t = self.t;
         let mut started = false;
-        let va = self.air_speed(&self.y);
+        // The air speed, formed when a line stretch is due (most instants have none).
+        let (m, track, y) = (self.m, self.track, self.y);
+        let mut air_speed_now = None;
         let (h, path) = (self.y[1], self.path());
         for (c, p) in self.chutes.iter_mut().zip(&self.m.parachutes) {
             let Phase::Deployed {
@@ -1092,6 +1094,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             if !due(line_stretch, t) {
                 continue;
             }
+            let va = *air_speed_now.get_or_insert_with(|| air_speed::<N>(&env_at(m, track, &y), &y));
             if va < AIRFLOW_START * (1.0 - 1e-4) {
                 // No airflow to inflate it (t_f = C√S/V0 would be unbounded): it waits
                 // until the air speed reaches AIRFLOW_START.
