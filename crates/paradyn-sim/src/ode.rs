@@ -177,7 +177,12 @@ pub trait Tableau<const N: usize>: Copy + std::fmt::Debug + PartialEq {
     fn stages() -> Self::Stages;
     /// Zeroed dense-output rows.
     fn rows() -> Self::Rows;
-    /// The scaled error norm of an attempt of size `h` from `y` to `y_new`.
+    /// The scaled error norm of an attempt of size `h` from `y` to `y_new`. It must take
+    /// every stage of the attempt (`k[0..STAGES]`, and `k[STAGES]` if `FSAL_IN_ATTEMPT`) into
+    /// a sum that is not finite when the stage is not, zero weights included (as
+    /// [`weighted`] does): the stage states and the propagated solution skip zero weights, so
+    /// the norm is what rejects an attempt with a stage that is not finite where the solution
+    /// weights it by zero.
     fn error(settings: &Settings, h: f64, y: &[f64; N], y_new: &[f64; N], k: &[[f64; N]]) -> f64;
 }
 
@@ -244,33 +249,43 @@ pub struct Rk<T: Tableau<N>, const N: usize> {
     pub stats: Stats,
 }
 
-/// `out = y + h Σ_j a_j k_j` (the state at which a stage is evaluated).
+/// `out = y + h Σ_j a_j k_j` (the state at which a stage is evaluated; zero weights skipped).
 #[inline(always)]
 fn stage_state<const N: usize>(y: &[f64; N], h: f64, a: &[f64], k: &[[f64; N]], out: &mut [f64; N]) {
-    // Stage by stage over all components (each component sums in stage order).
-    let mut acc = [0.0; N];
-    for (aj, kj) in a.iter().zip(k) {
-        for i in 0..N {
-            acc[i] += aj * kj[i];
-        }
-    }
+    let acc = combination::<N, true>(a, k);
     for i in 0..N {
         out[i] = y[i] + h * acc[i];
     }
 }
 
-/// `out[i] = h Σ_j w_j k_j[i]` (each component sums in stage order).
+/// `out[i] = h Σ_j w_j k_j[i]` over every stage, zero weights included: what a
+/// [`Tableau::error`] sums, so that a stage that is not finite makes the norm not finite
+/// (`0 · ∞` is NaN) although the solution skips it.
 #[inline(always)]
 pub(crate) fn weighted<const N: usize>(h: f64, w: &[f64], k: &[[f64; N]], out: &mut [f64; N]) {
-    let mut acc = [0.0; N];
-    for (wj, kj) in w.iter().zip(k) {
-        for i in 0..N {
-            acc[i] += wj * kj[i];
-        }
-    }
+    let acc = combination::<N, false>(w, k);
     for i in 0..N {
         out[i] = h * acc[i];
     }
+}
+
+/// `Σ_j w_j k_j` component by component, summed in stage order from the first product, and
+/// without the products of zero weights if `SKIP_ZEROS` (the weights are the tableau's
+/// constants: the tests fold away, and so does the start at `−0`, as `−0 + x` is `x` for every
+/// `x`; a start at `+0` would cost an addition per component and turn a first product of `−0`
+/// into `+0`). Against a plain sum from `+0` over every weight the result differs at most by
+/// the sign of a zero, when the terms are finite.
+#[inline(always)]
+fn combination<const N: usize, const SKIP_ZEROS: bool>(w: &[f64], k: &[[f64; N]]) -> [f64; N] {
+    let mut acc = [-0.0; N];
+    for (&wj, kj) in w.iter().zip(k) {
+        if wj != 0.0 || !SKIP_ZEROS {
+            for i in 0..N {
+                acc[i] += wj * kj[i];
+            }
+        }
+    }
+    acc
 }
 
 /// Whether every value is finite, without a branch per value: `v · 0` is `±0` for a finite
@@ -521,7 +536,10 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
             r[3][i] = ydiff - h * k[T::STAGES][i] - bspl;
         }
         for (m, dm) in T::D.iter().enumerate() {
-            weighted(h, dm, k, &mut r[4 + m]);
+            let acc = combination::<N, true>(dm, k);
+            for i in 0..N {
+                r[4 + m][i] = h * acc[i];
+            }
         }
         all_finite(r).then_some(rows)
     }
@@ -1106,6 +1124,47 @@ pub(crate) mod tests {
             for t_end in [1.0, 0.5, f64::NAN] {
                 let e = s.step(t_end, &mut rhs).unwrap_err();
                 assert!(matches!(e, OdeError::StepSizeTooSmall { .. }), "{e:?}");
+            }
+        }
+        check::<DormandPrince54>();
+        check::<Tsitouras54>();
+        check::<DormandPrince853>();
+    }
+
+    /// A stage that is not finite rejects the attempt whichever stage it is, those the
+    /// propagated solution or the dense output weights by zero (skipped in their sums)
+    /// included: the first attempt's stage `j` is NaN, the step is retried and the accepted
+    /// step is the one from a fresh, finite attempt. The right-hand side maps a state that is
+    /// not finite to the exact solution's derivative, so that the NaN reaches neither the
+    /// solution nor the error estimate through the later stages (which stay accurate).
+    #[test]
+    fn a_non_finite_stage_rejects_the_attempt_whatever_its_weight() {
+        fn check<T: Tableau<1>>() {
+            let settings = Settings {
+                rtol: 1e-6,
+                atol: 1e-6,
+                ..Settings::default()
+            };
+            let stages = T::stages().as_ref().len();
+            for j in 1..stages {
+                // Calls 1 and 2 are `f(t0, y0)` and the starting-step probe; the first
+                // attempt evaluates stage `s` in call `2 + s` (its dense-output stages last).
+                let mut calls = 0;
+                let mut rhs = |t: f64, y: &[f64; 1], dy: &mut [f64; 1]| {
+                    calls += 1;
+                    dy[0] = if calls == 2 + j {
+                        f64::NAN
+                    } else if y[0].is_finite() {
+                        -y[0]
+                    } else {
+                        -(-t).exp()
+                    };
+                };
+                let mut s = Rk::<T, 1>::new(settings, 0.0, [1.0], &mut rhs).unwrap();
+                let d = s.step(1.0, &mut rhs).unwrap();
+                assert_eq!(s.stats.rejected, 1, "stage {j} of {stages}");
+                assert!(s.y[0].is_finite() && d.eval(0.5 * (d.t0 + d.t1()))[0].is_finite());
+                assert!((s.y[0] - (-s.t).exp()).abs() < 1e-6, "stage {j}: {}", s.y[0]);
             }
         }
         check::<DormandPrince54>();
