@@ -35,7 +35,7 @@
 // Index loops over the state components read like the tableau they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{monopow, scale_max, DenseOutput, Rk, StepControl, Tableau};
+use crate::ode::{monopow, scale_max, AlignedStages, DenseOutput, Rk, StepControl, Tableau};
 pub use crate::ode::{OdeError, Settings, Stats};
 
 /// Number of stages of the 8th-order formula.
@@ -277,13 +277,13 @@ impl<const N: usize> Tableau<N> for DormandPrince853 {
     const C: &'static [f64] = &C;
     const A: &'static [&'static [f64]] = &A_ROWS;
     const D: &'static [&'static [f64]] = &D_ROWS;
-    type Stages = [[f64; N]; STAGES_EXT];
+    type Stages = AlignedStages<N, STAGES_EXT>;
     type Rows = [[f64; N]; 8];
     type Control = Dop853Control;
 
     #[inline]
     fn stages() -> Self::Stages {
-        [[0.0; N]; STAGES_EXT]
+        AlignedStages([[0.0; N]; STAGES_EXT])
     }
 
     #[inline]

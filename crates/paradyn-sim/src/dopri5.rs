@@ -9,7 +9,7 @@
 // Index loops over the state components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-use crate::ode::{monopow, scale_max, DenseOutput, Rk, Settings, StepControl, Tableau};
+use crate::ode::{monopow, scale_max, AlignedStages, DenseOutput, Rk, Settings, StepControl, Tableau};
 
 /// The Dormand–Prince 5(4) tableau (Dormand & Prince 1980; the coefficients of `dopri5`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -100,13 +100,13 @@ impl<P: Pair54, const N: usize> Tableau<N> for P {
     const C: &'static [f64] = <P as Pair54>::C;
     const A: &'static [&'static [f64]] = <P as Pair54>::A;
     const D: &'static [&'static [f64]] = <P as Pair54>::D;
-    type Stages = [[f64; N]; 7];
+    type Stages = AlignedStages<N, 7>;
     type Rows = [[f64; N]; 5];
     type Control = PiControl;
 
     #[inline]
     fn stages() -> Self::Stages {
-        [[0.0; N]; 7]
+        AlignedStages([[0.0; N]; 7])
     }
 
     #[inline]
