@@ -10,7 +10,9 @@
 //! `min_full_open_height` > 0 — at or above that height. Their slacks stay continuous where a
 //! canopy stops finishing: short of full opening they are extrapolated (the time still missing,
 //! `t_s + t_f − t_impact`; that time times the descent rate at impact, for the height).
+use std::cell::RefCell;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use paradyn_sim::model::{Action, Model};
 use paradyn_sim::units::Dimension;
@@ -197,7 +199,7 @@ pub enum ConstraintKind {
 pub struct ConstraintValue {
     /// `impact velocity (ground-relative speed)`, `opening load drag`, `load factor`,
     /// `deployment drag`, `full open drag`, `full-open height drag`.
-    pub name: String,
+    pub name: Name,
     /// What it limits.
     pub kind: ConstraintKind,
     /// The flown value in `unit`: speed (m/s), peak load (N), load factor (g); for a
@@ -242,7 +244,7 @@ impl Evaluation {
         self.values
             .iter()
             .filter(|v| !v.satisfied)
-            .map(|v| v.name.clone())
+            .map(|v| v.name.to_string())
             .collect()
     }
 
@@ -259,16 +261,181 @@ impl Evaluation {
     }
 }
 
+/// The name of a constraint row: shared text, so that a flight's rows, and what a study
+/// keeps of them, copy a pointer instead of formatting and allocating a `String` per row
+/// (issue 12: a Monte Carlo flies millions of flights with the same few rows). Reads as a
+/// `str` (`Deref`, `Display`, comparisons with `&str`); serialised as its text.
+#[derive(Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Name(Arc<str>);
+
+impl Name {
+    /// The text.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::ops::Deref for Name {
+    type Target = str;
+    fn deref(&self) -> &str {
+        &self.0
+    }
+}
+
+impl AsRef<str> for Name {
+    fn as_ref(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::borrow::Borrow<str> for Name {
+    fn borrow(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Display for Name {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(&self.0)
+    }
+}
+
+impl std::fmt::Debug for Name {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Debug::fmt(&*self.0, f)
+    }
+}
+
+impl From<&str> for Name {
+    fn from(s: &str) -> Self {
+        Self(s.into())
+    }
+}
+
+impl From<String> for Name {
+    fn from(s: String) -> Self {
+        Self(s.into())
+    }
+}
+
+impl PartialEq<str> for Name {
+    fn eq(&self, other: &str) -> bool {
+        *self.0 == *other
+    }
+}
+
+impl PartialEq<&str> for Name {
+    fn eq(&self, other: &&str) -> bool {
+        *self.0 == **other
+    }
+}
+
+impl PartialEq<String> for Name {
+    fn eq(&self, other: &String) -> bool {
+        *self.0 == **other
+    }
+}
+
+impl Serialize for Name {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(&self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for Name {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        String::deserialize(d).map(Self::from)
+    }
+}
+
+/// The kinds of constraint rows, by the words of their names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Row {
+    ImpactGround,
+    ImpactVertical,
+    LoadFactor,
+    OpeningLoad,
+    Deployment,
+    FullOpen,
+    FullOpenHeight,
+}
+
+/// Parachutes whose row names [`Row::name`] keeps (a larger index is formatted every time).
+const NAMED_CHUTES: usize = 16;
+
+thread_local! {
+    /// The row names made on this thread: slot `row` for the rows without a parachute, slot
+    /// `3 + 4·chute + kind` for a parachute's, each with the parachute name it was made for.
+    /// Bounded ([`NAMED_CHUTES`]); a slot made for another model's parachute is made again.
+    static NAMES: RefCell<Vec<Option<(Box<str>, Name)>>> = const { RefCell::new(Vec::new()) };
+}
+
+impl Row {
+    /// The name of this row for parachute `chute` named `chute_name` (ignored by the rows
+    /// without a parachute): the same text on every call, made once per thread and
+    /// parachute, then shared.
+    fn name(self, chute: usize, chute_name: &str) -> Name {
+        let (slot, chute_name) = match self {
+            Row::ImpactGround => (0, ""),
+            Row::ImpactVertical => (1, ""),
+            Row::LoadFactor => (2, ""),
+            Row::OpeningLoad | Row::Deployment | Row::FullOpen | Row::FullOpenHeight
+                if chute >= NAMED_CHUTES =>
+            {
+                return self.text(chute_name).into();
+            }
+            Row::OpeningLoad => (3 + 4 * chute, chute_name),
+            Row::Deployment => (4 + 4 * chute, chute_name),
+            Row::FullOpen => (5 + 4 * chute, chute_name),
+            Row::FullOpenHeight => (6 + 4 * chute, chute_name),
+        };
+        NAMES.with(|names| {
+            let mut names = names.borrow_mut();
+            if names.len() <= slot {
+                names.resize(slot + 1, None);
+            }
+            match &names[slot] {
+                Some((made_for, name)) if **made_for == *chute_name => name.clone(),
+                _ => {
+                    let name = Name::from(self.text(chute_name));
+                    names[slot] = Some((chute_name.into(), name.clone()));
+                    name
+                }
+            }
+        })
+    }
+
+    /// The text of the name (see [`ConstraintValue::name`]).
+    fn text(self, chute_name: &str) -> String {
+        match self {
+            Row::ImpactGround => format!("impact velocity ({})", ImpactVelocityKind::Ground.describe()),
+            Row::ImpactVertical => format!("impact velocity ({})", ImpactVelocityKind::Vertical.describe()),
+            Row::LoadFactor => "load factor".into(),
+            Row::OpeningLoad => format!("opening load {chute_name}"),
+            Row::Deployment => format!("deployment {chute_name}"),
+            Row::FullOpen => format!("full open {chute_name}"),
+            Row::FullOpenHeight => format!("full-open height {chute_name}"),
+        }
+    }
+}
+
 /// Relative slack of a deployment whose event never fired.
 pub const NOT_FIRED_SLACK: f64 = -1.0;
 
 /// Evaluate `c` on the flight `s` of `model`.
 pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
-    let mut values = Vec::new();
+    // Rows: impact velocity, opening loads, load factor, up to three per deployment (room
+    // for all, so the rows never grow: evaluate is on the designer's hot path).
+    let actions = model.events().iter().map(|ev| ev.actions.len()).sum::<usize>();
+    let mut values = Vec::with_capacity(2 + c.max_opening_load.len() + 3 * actions);
     if let Some(limit) = c.max_impact_velocity {
         let v = c.impact_velocity.of(s);
+        let which = match c.impact_velocity {
+            ImpactVelocityKind::Ground => Row::ImpactGround,
+            ImpactVelocityKind::Vertical => Row::ImpactVertical,
+        };
         values.push(upper(
-            format!("impact velocity ({})", c.impact_velocity.describe()),
+            which.name(0, ""),
             ConstraintKind::ImpactVelocity,
             Some(v),
             limit,
@@ -276,13 +443,10 @@ pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
         ));
     }
     for l in &c.max_opening_load {
-        let load = s
-            .parachutes
-            .iter()
-            .find(|p| p.name == l.parachute)
-            .and_then(|p| p.peak_load);
+        let chute = s.parachutes.iter().position(|p| p.name == l.parachute);
+        let load = chute.and_then(|i| s.parachutes[i].peak_load);
         values.push(upper(
-            format!("opening load {}", l.parachute),
+            Row::OpeningLoad.name(chute.unwrap_or(usize::MAX), &l.parachute),
             ConstraintKind::OpeningLoad,
             load,
             l.limit,
@@ -291,7 +455,7 @@ pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
     }
     if let Some(limit) = c.max_load_factor {
         values.push(upper(
-            "load factor".into(),
+            Row::LoadFactor.name(0, ""),
             ConstraintKind::LoadFactor,
             Some(s.peak_load_factor),
             limit,
@@ -320,7 +484,7 @@ pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
     }
     if c.require_full_open {
         for (parachute, line_stretch_delay) in deployments() {
-            values.extend(full_open(model, s, parachute, line_stretch_delay, c));
+            full_open(&mut values, model, s, parachute, line_stretch_delay, c);
         }
     }
     let worst_slack = values
@@ -336,7 +500,7 @@ pub fn evaluate(model: &Model, s: &Summary, c: &Constraints) -> Evaluation {
 }
 
 fn upper(
-    name: String,
+    name: Name,
     kind: ConstraintKind,
     value: Option<f64>,
     limit: f64,
@@ -360,7 +524,7 @@ fn upper(
 }
 
 fn deployment(model: &Model, s: &Summary, chute: usize, line_stretch_delay: f64) -> ConstraintValue {
-    let name = model.parachutes()[chute].name.clone();
+    let name = Row::Deployment.name(chute, &model.parachutes()[chute].name);
     let rep = s.parachutes.get(chute);
     let t_impact = s.impact.time;
     let fill_start = rep.and_then(|r| {
@@ -375,7 +539,7 @@ fn deployment(model: &Model, s: &Summary, chute: usize, line_stretch_delay: f64)
         None => (None, NOT_FIRED_SLACK, false),
     };
     ConstraintValue {
-        name: format!("deployment {name}"),
+        name,
         kind: ConstraintKind::Deployment,
         value,
         limit: 0.0,
@@ -387,22 +551,23 @@ fn deployment(model: &Model, s: &Summary, chute: usize, line_stretch_delay: f64)
     }
 }
 
-/// The full-opening rows of one deployed canopy: none when its event never fired (the
-/// deployment row reports that) or it was released before impact.
+/// Append the full-opening rows of one deployed canopy to `out`: none when its event never
+/// fired (the deployment row reports that) or it was released before impact.
 fn full_open(
+    out: &mut Vec<ConstraintValue>,
     model: &Model,
     s: &Summary,
     chute: usize,
     line_stretch_delay: f64,
     c: &Constraints,
-) -> Vec<ConstraintValue> {
+) {
     let p = &model.parachutes()[chute];
     let Some(rep) = s.parachutes.get(chute) else {
-        return Vec::new();
+        return;
     };
     let t_impact = s.impact.time;
     if rep.release_time.is_some_and(|tr| tr <= t_impact) {
-        return Vec::new();
+        return;
     }
     // Time from the end of filling to impact: negative (the time still missing) when the
     // canopy did not finish. A fill that never started is extrapolated with the fill time
@@ -421,12 +586,12 @@ fn full_open(
                 };
                 t_impact - (ts + tf)
             }
-            None => return Vec::new(),
+            None => return,
         },
     };
     let open = rep.full_open_time.is_some_and(|t| t <= t_impact);
-    let mut out = vec![ConstraintValue {
-        name: format!("full open {}", p.name),
+    out.push(ConstraintValue {
+        name: Row::FullOpen.name(chute, &p.name),
         kind: ConstraintKind::FullOpen,
         value: Some(margin),
         limit: 0.0,
@@ -435,7 +600,7 @@ fn full_open(
         relative_slack: margin,
         satisfied: open && margin >= 0.0,
         active: false,
-    }];
+    });
     let h_min = c.min_full_open_height;
     if h_min > 0.0 {
         // Short of full opening, the height is extrapolated below ground with the descent
@@ -446,7 +611,7 @@ fn full_open(
         };
         let slack = h - h_min;
         out.push(ConstraintValue {
-            name: format!("full-open height {}", p.name),
+            name: Row::FullOpenHeight.name(chute, &p.name),
             kind: ConstraintKind::FullOpenHeight,
             value,
             limit: h_min,
@@ -457,7 +622,6 @@ fn full_open(
             active: false,
         });
     }
-    out
 }
 
 /// The `design` section of a scenario, as validated. Every field is optional; command-line
@@ -629,6 +793,67 @@ mod tests {
             parachute: parachute.into(),
             limit,
         }
+    }
+
+    /// A row's name is its words and the parachute's name, whichever model asked before on
+    /// this thread (a slot made for another parachute name is made again), shared between
+    /// calls, and right beyond the parachutes it keeps.
+    #[test]
+    fn row_names_are_the_words_and_shared() {
+        let cases = [
+            (Row::ImpactGround, "impact velocity (ground-relative speed)"),
+            (
+                Row::ImpactVertical,
+                "impact velocity (vertical component (rate of descent))",
+            ),
+            (Row::LoadFactor, "load factor"),
+            (Row::OpeningLoad, "opening load "),
+            (Row::Deployment, "deployment "),
+            (Row::FullOpen, "full open "),
+            (Row::FullOpenHeight, "full-open height "),
+        ];
+        for chute in [0, 1, NAMED_CHUTES - 1, NAMED_CHUTES, usize::MAX] {
+            for chute_name in ["drag", "main", "drag", "pilot chute 2", ""] {
+                for (row, words) in cases {
+                    let with_chute =
+                        !matches!(row, Row::ImpactGround | Row::ImpactVertical | Row::LoadFactor);
+                    let want = if with_chute {
+                        format!("{words}{chute_name}")
+                    } else {
+                        words.to_string()
+                    };
+                    let a = row.name(chute, chute_name);
+                    let b = row.name(chute, chute_name);
+                    assert_eq!(a, want.as_str());
+                    assert_eq!(b, want);
+                    assert_eq!(
+                        Arc::ptr_eq(&a.0, &b.0),
+                        chute < NAMED_CHUTES || !with_chute,
+                        "{want}: shared when kept"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A name prints, pads, debugs and serialises as its text does.
+    #[test]
+    fn a_name_reads_as_its_text() {
+        let text = "full open \"main\"";
+        let n = Name::from(text);
+        assert_eq!(
+            format!("{n}|{n:>20}|{n:<20}|"),
+            format!("{text}|{text:>20}|{text:<20}|")
+        );
+        assert_eq!(format!("{n:?}"), format!("{text:?}"));
+        assert_eq!(
+            serde_json::to_string(&n).unwrap(),
+            serde_json::to_string(text).unwrap()
+        );
+        let back: Name = serde_json::from_str(&serde_json::to_string(&n).unwrap()).unwrap();
+        assert_eq!(back, n);
+        assert_eq!(&*n, text);
+        assert!(n == text && n == text.to_string() && n.as_str() == text);
     }
 
     #[test]

@@ -33,7 +33,7 @@ pub mod variant;
 
 pub use constraints::{
     evaluate, ConstraintKind, ConstraintValue, Constraints, DesignSection, Evaluation, ImpactVelocityKind,
-    OpeningLoadLimit,
+    Name, OpeningLoadLimit,
 };
 pub use error::{DesignError, DesignOption, Result};
 pub use optimize::{

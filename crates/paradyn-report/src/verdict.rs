@@ -331,7 +331,7 @@ fn limit_label(v: &paradyn_design::ConstraintValue) -> String {
             "{} fully open at or above the height (height at full open)",
             chute("full-open height ")
         ),
-        _ => v.name.clone(),
+        _ => v.name.to_string(),
     }
 }
 
@@ -346,7 +346,7 @@ fn nominal_limits(batch: &Batch, acc: &mut Findings) -> Vec<LimitLine> {
             let e = paradyn_design::evaluate(m, s, &batch.limits);
             for v in &e.values {
                 limits.push(LimitLine {
-                    constraint: v.name.clone(),
+                    constraint: v.name.to_string(),
                     label: limit_label(v),
                     value: v.value,
                     limit: v.limit,

@@ -130,8 +130,9 @@ pub struct Flown {
     pub peak_loads: Vec<Option<f64>>,
     pub peak_load_factor: f64,
     pub feasible: bool,
-    /// Every constraint row of the evaluation: (name, satisfied).
-    pub constraints: Vec<(String, bool)>,
+    /// Every constraint row of the evaluation: (name, satisfied); the names are the
+    /// evaluation's, shared (not copied).
+    pub constraints: Vec<(paradyn_design::Name, bool)>,
 }
 
 impl Flown {

@@ -150,7 +150,7 @@ impl Columns {
 
     fn push_flight(&mut self, f: Flown) {
         if self.ok.is_empty() {
-            self.constraint_names = f.constraints.iter().map(|(n, _)| n.clone()).collect();
+            self.constraint_names = f.constraints.iter().map(|(n, _)| n.to_string()).collect();
             self.broken = vec![0; self.constraint_names.len()];
         }
         for (b, (_, held)) in self.broken.iter_mut().zip(&f.constraints) {
