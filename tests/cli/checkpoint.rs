@@ -50,7 +50,7 @@ fn chunk_files(dir: &Path) -> Vec<String> {
         .map(|r| {
             r.filter_map(|e| e.ok())
                 .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with("samples-") && n.ends_with(".json"))
+                .filter(|n| n.starts_with("samples-") && n.ends_with(".bin"))
                 .collect()
         })
         .unwrap_or_default()
@@ -131,10 +131,10 @@ fn a_checkpoint_of_another_study_spec_is_not_reused() {
         .spawn()
         .unwrap();
     let src = o4.join("studies/mc.chunks");
-    let key = "samples-0000000000-0000001000.json";
+    let key = "samples-0000000000-0000001000.bin";
     let t0 = Instant::now();
     let foreign = loop {
-        if let Ok(t) = fs::read_to_string(src.join(key)) {
+        if let Ok(t) = fs::read(src.join(key)) {
             break t;
         }
         assert!(

@@ -32,23 +32,23 @@ fn batch(samples: usize, seed: u64, sweep_points: usize) -> Batch {
 /// Chunks kept in memory; records which keys were written.
 #[derive(Default)]
 struct Memory {
-    chunks: Mutex<BTreeMap<(String, String), String>>,
+    chunks: Mutex<BTreeMap<(String, String), Vec<u8>>>,
     written: Mutex<Vec<String>>,
 }
 
 impl Checkpoints for Memory {
-    fn load(&self, study: &str, key: &str) -> Option<String> {
+    fn load(&self, study: &str, key: &str) -> Option<Vec<u8>> {
         self.chunks
             .lock()
             .unwrap()
             .get(&(study.to_string(), key.to_string()))
             .cloned()
     }
-    fn store(&self, study: &str, key: &str, text: &str) {
+    fn store(&self, study: &str, key: &str, bytes: &[u8]) {
         self.chunks
             .lock()
             .unwrap()
-            .insert((study.to_string(), key.to_string()), text.to_string());
+            .insert((study.to_string(), key.to_string()), bytes.to_vec());
         self.written.lock().unwrap().push(format!("{study}/{key}"));
     }
 }

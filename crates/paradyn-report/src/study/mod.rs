@@ -3,6 +3,7 @@
 //! parallel on rayon's current pool; a study that fails is recorded with its error and the
 //! batch goes on. A result is `Serialize + Deserialize` so the binary can store it as it
 //! finishes and `--resume` can reuse it.
+pub mod codec;
 pub mod design;
 pub mod flight;
 pub mod monte_carlo;
@@ -183,12 +184,13 @@ pub(crate) fn failure_text(e: paradyn_design::DesignError) -> String {
 pub const CHUNK: u64 = 1000;
 
 /// Where a long study keeps its finished chunks (the binary stores them in the output
-/// directory; this crate opens no file). Keys are short file-name-safe strings.
+/// directory; this crate opens no file). Keys are short file-name-safe strings; the bytes are
+/// a chunk's binary form ([`codec`]).
 pub trait Checkpoints: Sync {
-    /// The text stored for `study` under `key`, if any.
-    fn load(&self, study: &str, key: &str) -> Option<String>;
-    /// Store `text` for `study` under `key` atomically (a failure is the store's to report).
-    fn store(&self, study: &str, key: &str, text: &str);
+    /// The bytes stored for `study` under `key`, if any.
+    fn load(&self, study: &str, key: &str) -> Option<Vec<u8>>;
+    /// Store `bytes` for `study` under `key` atomically (a failure is the store's to report).
+    fn store(&self, study: &str, key: &str, bytes: &[u8]);
 }
 
 /// Where a study streams a long table (a Monte Carlo's samples table) as CSV text while it
@@ -283,8 +285,9 @@ pub fn tile<T>(mut parts: Vec<Chunk<T>>, n: u64) -> crate::Result<(String, Vec<T
 /// Items `0..n` of a study, chunk by chunk, each chunk's items handed to `sink` in order
 /// (`0..CHUNK` first; only one chunk is alive at a time): a chunk stored under `tag` in
 /// `hooks.checkpoints` for this study's `digest` is read back, any other is computed (`f` on
-/// every index, in parallel) and stored. The result does not depend on which chunks were
-/// stored. `work` is the progress reported per item of a reused chunk (`f` reports its own).
+/// every index, in parallel) and stored in its binary form ([`codec`]; it reads back bit for
+/// bit, so the result does not depend on which chunks were stored). `work` is the progress
+/// reported per item of a reused chunk (`f` reports its own).
 ///
 /// Chunks are stored by a writer thread while the next chunk is computed (writing a
 /// checkpoint can take as long as a chunk's flights on a busy disk); the writer has finished
@@ -300,7 +303,7 @@ pub(crate) fn for_each_chunk<T, F>(
     f: F,
     mut sink: impl FnMut(Vec<T>),
 ) where
-    T: Serialize + serde::de::DeserializeOwned + Send,
+    T: codec::Record + Send,
     F: Fn(u64) -> T + Sync,
 {
     std::thread::scope(|scope| {
@@ -312,7 +315,7 @@ pub(crate) fn for_each_chunk<T, F>(
             let stored = hooks
                 .checkpoints
                 .and_then(|c| c.load(study, &key))
-                .and_then(|text| serde_json::from_str::<Chunk<T>>(&text).ok())
+                .and_then(|bytes| codec::decode_chunk::<T>(&bytes))
                 .filter(|c| c.is(digest, a, b));
             match stored {
                 Some(c) => {
@@ -342,7 +345,7 @@ pub(crate) fn for_each_chunk<T, F>(
 /// The thread that stores a study's checkpoints while its next chunks are computed, one
 /// chunk behind at most.
 struct Writer {
-    to: std::sync::mpsc::SyncSender<(String, String)>,
+    to: std::sync::mpsc::SyncSender<(String, Vec<u8>)>,
 }
 
 impl Writer {
@@ -351,21 +354,19 @@ impl Writer {
         store: &'e dyn Checkpoints,
         study: &'e str,
     ) -> Self {
-        let (to, from) = std::sync::mpsc::sync_channel::<(String, String)>(1);
+        let (to, from) = std::sync::mpsc::sync_channel::<(String, Vec<u8>)>(1);
         scope.spawn(move || {
-            for (key, text) in from {
-                store.store(study, &key, &text);
+            for (key, bytes) in from {
+                store.store(study, &key, &bytes);
             }
         });
         Self { to }
     }
 
     /// Store `chunk` under `key` (waits while an earlier chunk is still queued).
-    fn store<T: Serialize>(&self, key: String, chunk: &Chunk<T>) {
-        if let Ok(text) = serde_json::to_string(chunk) {
-            // The receiver lives until the sender is dropped: sending cannot fail.
-            let _ = self.to.send((key, text));
-        }
+    fn store<T: codec::Record>(&self, key: String, chunk: &Chunk<T>) {
+        // The receiver lives until the sender is dropped: sending cannot fail.
+        let _ = self.to.send((key, codec::encode_chunk(chunk)));
     }
 }
 

@@ -199,7 +199,8 @@ fn open_run_dir(out: &Path, resume: bool, this: &Manifest) -> Result<RunDir> {
 }
 
 // --- Checkpoints of long studies (issue 8 item 14) -------------------------------------
-/// Chunks of the sweeps and Monte Carlos, in `OUT/studies/NAME.chunks/KEY.json`, each written
+/// Chunks of the sweeps and Monte Carlos, in `OUT/studies/NAME.chunks/KEY.bin` (their binary
+/// form, `paradyn_report::study::codec`), each written
 /// by [`files::replace_unsynced`] (temporary file, rename); removed once the study is stored.
 struct ChunkDir<'a> {
     studies: &'a Path,
@@ -213,20 +214,19 @@ impl ChunkDir<'_> {
 }
 
 impl study::Checkpoints for ChunkDir<'_> {
-    fn load(&self, study: &str, key: &str) -> Option<String> {
-        fs::read_to_string(self.dir(study).join(format!("{key}.json"))).ok()
+    fn load(&self, study: &str, key: &str) -> Option<Vec<u8>> {
+        fs::read(self.dir(study).join(format!("{key}.bin"))).ok()
     }
 
-    fn store(&self, study: &str, key: &str, text: &str) {
+    fn store(&self, study: &str, key: &str, bytes: &[u8]) {
         // Atomic and signal-safe like every other output of the run, but not fsynced: a chunk
         // is used only when it reads back whole (`Chunk::is`), and an fsync per chunk cost
         // more than the chunk's flights on a busy disk (issue 12).
-        let path = self.dir(study).join(format!("{key}.json"));
+        let path = self.dir(study).join(format!("{key}.bin"));
         let res = fs::create_dir_all(self.dir(study))
             .map_err(|e| files::output_error(&self.dir(study), "create the directory", &e))
             .and_then(|()| {
-                files::replace_unsynced(&path, text.as_bytes())
-                    .map_err(|e| files::output_error(&path, "write", &e))
+                files::replace_unsynced(&path, bytes).map_err(|e| files::output_error(&path, "write", &e))
             });
         if let Err(e) = res {
             if let Ok(mut w) = self.errors.lock() {
