@@ -394,7 +394,13 @@ pub fn run(c: &BatchCommand) -> Result<ExitCode> {
     let bar = progress_bar(total, terminal);
     let write_errors: Mutex<Vec<CliError>> = Mutex::new(Vec::new());
     let studies_dir = c.out.join("studies");
-    let progress = |n: u64| bar.inc(n);
+    // A hidden bar (no terminal) shows nothing: its count is not kept either (about 760
+    // instructions per flight of a Monte Carlo, issue 12).
+    let progress = |n: u64| {
+        if terminal {
+            bar.inc(n);
+        }
+    };
     let done = |r: &StudyResult| {
         let res = serde_json::to_vec(r)
             .map_err(|e| CliError::failed(e.to_string()))
