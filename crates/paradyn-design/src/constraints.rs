@@ -363,11 +363,14 @@ enum Row {
 /// Parachutes whose row names [`Row::name`] keeps (a larger index is formatted every time).
 const NAMED_CHUTES: usize = 16;
 
+/// A kept row name and the parachute name it was made for.
+type Kept = Option<(Box<str>, Name)>;
+
 thread_local! {
     /// The row names made on this thread: slot `row` for the rows without a parachute, slot
     /// `3 + 4·chute + kind` for a parachute's, each with the parachute name it was made for.
     /// Bounded ([`NAMED_CHUTES`]); a slot made for another model's parachute is made again.
-    static NAMES: RefCell<Vec<Option<(Box<str>, Name)>>> = const { RefCell::new(Vec::new()) };
+    static NAMES: RefCell<Vec<Kept>> = const { RefCell::new(Vec::new()) };
 }
 
 impl Row {
@@ -853,7 +856,8 @@ mod tests {
         let back: Name = serde_json::from_str(&serde_json::to_string(&n).unwrap()).unwrap();
         assert_eq!(back, n);
         assert_eq!(&*n, text);
-        assert!(n == text && n == text.to_string() && n.as_str() == text);
+        let owned = String::from(text);
+        assert!(n == text && n == owned && n.as_str() == text);
     }
 
     #[test]
