@@ -17,10 +17,13 @@ pub fn percentile_sorted(sorted: &[f64], p: f64) -> Option<f64> {
     Some(sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo]))
 }
 
-/// Sort finite values ascending (non-finite ones are dropped).
+/// Sort finite values ascending (non-finite ones are dropped). In place and unstable: under
+/// `total_cmp` values compare equal only when their bits are equal, so the order is the
+/// stable sort's, without its scratch buffer (half the values again) and in fewer
+/// instructions (a Monte Carlo sorts one column per outcome).
 pub fn sorted(values: impl IntoIterator<Item = f64>) -> Vec<f64> {
     let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
-    v.sort_by(f64::total_cmp);
+    v.sort_unstable_by(f64::total_cmp);
     v
 }
 
@@ -203,7 +206,7 @@ pub fn mahalanobis2(c: (f64, f64, f64, f64, f64), x: f64, y: f64) -> f64 {
 /// `(H_(n), n, false)`; `(NaN, 0, false)` without values.
 pub fn quantile_upper_bound(values: &[f64], q: f64, confidence: f64) -> (f64, usize, bool) {
     let mut s = values.to_vec();
-    s.sort_by(f64::total_cmp);
+    s.sort_unstable_by(f64::total_cmp); // as in `sorted`
     match (quantile_upper_rank(s.len(), q, confidence), s.last()) {
         (Some(r), _) => (s[r - 1], r, true),
         (None, Some(&max)) => (max, s.len(), false),
@@ -215,7 +218,7 @@ pub fn quantile_upper_bound(values: &[f64], q: f64, confidence: f64) -> (f64, us
 /// `+∞` when an order statistic it weighs is infinite; NaN without values.
 pub fn quantile_of(values: &[f64], q: f64) -> f64 {
     let mut s = values.to_vec();
-    s.sort_by(f64::total_cmp);
+    s.sort_unstable_by(f64::total_cmp); // as in `sorted`
     let Some(last) = s.len().checked_sub(1) else {
         return f64::NAN;
     };

@@ -105,7 +105,7 @@ fn min_height_stats(
     let hs: Vec<f64> = c.cols.min_height.clone();
     let none = hs.iter().filter(|h| !h.is_finite()).count();
     let mut sorted = hs.clone();
-    sorted.sort_by(f64::total_cmp);
+    sorted.sort_unstable_by(f64::total_cmp); // as in `stats::sorted`
     let nn = sorted.len();
     let q_est = quantile_with_inf(&sorted, mh.probability);
     let rank = stats::quantile_upper_rank(nn, mh.probability, mh.confidence);
