@@ -64,6 +64,32 @@ impl Line<'_> {
     fn many(&self, xs: &[(f64, Option<usize>)]) -> Result<Vec<Sample>> {
         xs.par_iter().map(|&(x, k)| self.at_grid(x, k)).collect()
     }
+
+    /// [`Line::many`], with `side`'s flight beside the batch when it is still to fly and the
+    /// batch has an odd number of points (on two threads one of them would wait for the
+    /// batch's last flight).
+    fn many_beside(&self, xs: &[(f64, Option<usize>)], side: &mut Side) -> Result<Vec<Sample>> {
+        match *side {
+            Side::Pending(x) if xs.len() % 2 == 1 => {
+                let (batch, flown) = rayon::join(|| self.many(xs), || self.at(x).map(|s| s.eval));
+                *side = Side::Flown(flown);
+                batch
+            }
+            _ => self.many(xs),
+        }
+    }
+}
+
+/// A flight a search needs but whose result no point of the scan depends on (the scenario's
+/// own value, for the full report), flown in the first round that leaves a thread idle.
+enum Side {
+    /// Nothing to fly.
+    None,
+    /// To fly at this value.
+    Pending(f64),
+    /// Flown: its constraints, or its error, reported where the flight would otherwise have
+    /// been flown (after the bisections), so errors keep their precedence.
+    Flown(Result<Evaluation>),
 }
 
 /// Coarse points flown per batch by the early-stopping (inner) search.
@@ -224,6 +250,7 @@ fn scan_and_refine(
     scan: &ScanOptions,
     early_stop: bool,
     warm: Option<&WarmStart>,
+    side: &mut Side,
     budget: &mut Budget<'_>,
 ) -> Result<Vec<Sample>> {
     let grid = initial_points(range.0, range.1, scan.points);
@@ -263,7 +290,7 @@ fn scan_and_refine(
             .map(|k| (grid[k], Some(k)))
             .collect();
         budget.take(first.len())?;
-        samples.extend(line.many(&first)?);
+        samples.extend(line.many_beside(&first, side)?);
     }
     for _round in 0..MAX_ROUNDS {
         // Without the full report only the samples up to the lowest feasible one decide the
@@ -278,7 +305,7 @@ fn scan_and_refine(
             break;
         }
         budget.take(new.len())?;
-        samples.extend(line.many(&new)?);
+        samples.extend(line.many_beside(&new, side)?);
         samples.sort_by(|a, b| a.x.total_cmp(&b.x));
     }
     Ok(samples)
@@ -644,18 +671,26 @@ pub(crate) fn search(
     let warm_in = warm.as_deref().filter(|_| early_stop);
     let lattice = Lattice::new(range, scan.points, tolerance);
     let hint = warm_in.and_then(|w| w.answer).zip(lattice);
-    let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut budget)?;
-    let scenario_value = line.ev.value(line.label, line.param)?;
+    // The flight at the scenario's own value (full report) runs beside the first round of the
+    // scan that has an odd number of points, else beside the bisections (which leave a thread
+    // free whenever a round flies one point).
+    let scenario = line.ev.value(line.label, line.param);
+    let mut side = match &scenario {
+        Ok(v) if full_report => Side::Pending(*v),
+        _ => Side::None,
+    };
+    let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut side, &mut budget)?;
+    let scenario_value = scenario?;
     let bisect = |budget: &mut Budget<'_>| {
         crossings_and_answer(line, &samples, tolerance, extreme, full_report, hint, budget)
     };
-    // The flight at the scenario's own value (full report) runs beside the bisections, which
-    // leave a thread free whenever a round flies one point.
-    let ((crossings, answer), at_scenario) = if full_report {
-        let (bisected, at) = rayon::join(|| bisect(&mut budget), || line.at(scenario_value));
-        (bisected?, Some(at?.eval))
-    } else {
-        (bisect(&mut budget)?, None)
+    let ((crossings, answer), at_scenario) = match side {
+        Side::Pending(x) => {
+            let (bisected, at) = rayon::join(|| bisect(&mut budget), || line.at(x));
+            (bisected?, Some(at?.eval))
+        }
+        Side::Flown(at) => (bisect(&mut budget)?, Some(at?)),
+        Side::None => (bisect(&mut budget)?, None),
     };
     if let Some(w) = warm {
         *w = WarmStart {
