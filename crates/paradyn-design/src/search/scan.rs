@@ -160,21 +160,21 @@ fn coarse_indices(n: usize) -> Vec<usize> {
 /// Something could change between `a` and `b` (interval `i` of the sorted samples `s`): their
 /// feasibility differs, their discrete state differs, or the constraint slacks allow a change
 /// inside when each row `r` changes at most at twice the steepest secant slope `S_r` of its
-/// relative slack over the interval and its neighbours (see [`steepest`]). Under that bound a
+/// relative slack over the interval and its neighbours (see [`Secants::steepest`]). Under that bound a
 /// row with slacks `m_a`, `m_b` can reach zero inside iff `|m_a| + |m_b| < 2·S_r·(b − a)`, and
 /// it stays negative throughout iff both are negative and `|m_a| + |m_b| ≥ 2·S_r·(b − a)`.
 /// Between two feasible ends an infeasible window needs one row that can reach zero (every
 /// row is tested, not only the worst: a row heading for its limit under a flat worst slack,
 /// another row's, is a change coming); between two infeasible ends a feasible window needs
 /// every row non-negative somewhere, so no row that stays negative throughout.
-fn needs_refining(s: &[Sample], i: usize) -> bool {
+fn needs_refining(s: &[Sample], secants: &Secants, i: usize) -> bool {
     let (a, b) = (&s[i], &s[i + 1]);
-    if a.eval.feasible != b.eval.feasible || a.state != b.state {
+    if a.eval.feasible != b.eval.feasible || !secants.same_state[i] {
         return true;
     }
     let rows = a.eval.values.len().min(b.eval.values.len());
     let w = b.x - a.x;
-    let row = |r: usize| (slack(a, r), slack(b, r), 2.0 * steepest(s, i, r) * w);
+    let row = |r: usize| (slack(a, r), slack(b, r), 2.0 * secants.steepest(i, r) * w);
     slack_allows_change(a.eval.feasible, (0..rows).map(row))
 }
 
@@ -195,27 +195,57 @@ fn slack(p: &Sample, r: usize) -> f64 {
 }
 
 /// The secant slope of row `r`'s relative slack over interval `i` of the sorted samples; 0
-/// over an interval whose ends differ in discrete state (a jump, not a slope: that interval is
-/// refined for the state itself) or where the row is missing.
-fn secant(s: &[Sample], i: usize, r: usize) -> f64 {
+/// over an interval whose ends differ in discrete state (`same_state` false: a jump, not a
+/// slope; that interval is refined for the state itself) or where the row is missing.
+fn secant(s: &[Sample], i: usize, r: usize, same_state: bool) -> f64 {
     let (a, b) = (&s[i], &s[i + 1]);
     let d = (slack(b, r) - slack(a, r)).abs() / (b.x - a.x);
-    if a.state != b.state || !d.is_finite() {
+    if !same_state || !d.is_finite() {
         return 0.0;
     }
     d
 }
 
-/// The steepest secant slope of row `r` over interval `i` and its two neighbours.
-fn steepest(s: &[Sample], i: usize, r: usize) -> f64 {
-    let mut slope = secant(s, i, r);
-    if i > 0 {
-        slope = slope.max(secant(s, i - 1, r));
+/// One round's [`secant`] of every interval and row and whether each interval's ends share
+/// their discrete state, computed once: each interval's test reads the secants of its
+/// neighbours too, and the rounds run between the flights, one thread waiting.
+struct Secants {
+    same_state: Vec<bool>,
+    /// `slopes[i * rows + r]`: interval `i`, row `r`.
+    slopes: Vec<f64>,
+    rows: usize,
+}
+
+impl Secants {
+    fn new(s: &[Sample]) -> Self {
+        let same_state: Vec<bool> = s.windows(2).map(|w| w[0].state == w[1].state).collect();
+        let rows = s.iter().map(|p| p.eval.values.len()).max().unwrap_or(0);
+        let slopes = (0..same_state.len())
+            .flat_map(|i| (0..rows).map(move |r| (i, r)))
+            .map(|(i, r)| secant(s, i, r, same_state[i]))
+            .collect();
+        Self {
+            same_state,
+            slopes,
+            rows,
+        }
     }
-    if i + 2 < s.len() {
-        slope = slope.max(secant(s, i + 1, r));
+
+    fn at(&self, i: usize, r: usize) -> f64 {
+        self.slopes[i * self.rows + r]
     }
-    slope
+
+    /// The steepest secant slope of row `r` over interval `i` and its two neighbours.
+    fn steepest(&self, i: usize, r: usize) -> f64 {
+        let mut slope = self.at(i, r);
+        if i > 0 {
+            slope = slope.max(self.at(i - 1, r));
+        }
+        if i + 1 < self.same_state.len() {
+            slope = slope.max(self.at(i + 1, r));
+        }
+        slope
+    }
 }
 
 /// The points that halve the intervals of the sorted samples that need it: an interval
@@ -223,6 +253,7 @@ fn steepest(s: &[Sample], i: usize, r: usize) -> f64 {
 /// middle (whatever its width: the grid is what a full scan promises to fly where anything
 /// could happen); any other interval at its midpoint while it is wider than `resolution`.
 fn to_refine(s: &[Sample], grid: &[f64], resolution: f64) -> Vec<(f64, Option<usize>)> {
+    let secants = Secants::new(s);
     let mut out = Vec::new();
     for i in 0..s.len().saturating_sub(1) {
         let (a, b) = (&s[i], &s[i + 1]);
@@ -233,7 +264,7 @@ fn to_refine(s: &[Sample], grid: &[f64], resolution: f64) -> Vec<(f64, Option<us
         if coarse.is_none() && b.x - a.x <= resolution {
             continue;
         }
-        if needs_refining(s, i) {
+        if needs_refining(s, &secants, i) {
             out.push(match coarse {
                 Some(k) => (grid[k], Some(k)),
                 None => (0.5 * (a.x + b.x), None),
