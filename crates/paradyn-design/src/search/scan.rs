@@ -759,6 +759,12 @@ pub(crate) fn search(
         evaluation: answer.at.as_ref().map(|s| s.eval.clone()),
         summary: answer.at.map(|s| s.summary),
     };
+    if full_report {
+        // A full scan's samples (a flight summary each, 67 in the README's main job) take
+        // about a sixth of the work after the flights to free: free them on the pool, beside
+        // whatever the caller does with the report. Nothing waits for it.
+        rayon::spawn(move || drop(samples));
+    }
     Ok((report, answer.value))
 }
 
