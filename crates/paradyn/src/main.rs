@@ -13,6 +13,10 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    if std::env::args_os().nth(1).is_some_and(|a| a == "design") {
+        // Its thread pool and tables, built while the arguments and the scenario are read.
+        cmd::design::start();
+    }
     let args = match cli::Args::try_parse() {
         Ok(args) => args,
         Err(e) => {

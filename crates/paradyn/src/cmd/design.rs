@@ -251,16 +251,35 @@ fn json<T: serde::Serialize>(v: &T) -> Result<String> {
     crate::output::finite_json(v, "design result")
 }
 
-/// The result's JSON when it is printed (`--format json`) or written (`--out`); for the text
-/// alone only the check that every value is finite, which the JSON would have made (the JSON
-/// of a search holds every scanned point: its text is most of the work after the flights).
-fn json_if_used<T: serde::Serialize>(v: &T, format: Format, out: Option<&OutDir>) -> Result<String> {
-    if format == Format::Json || out.is_some() {
-        json(v)
-    } else {
-        crate::output::check_finite(v, "design result")?;
-        Ok(String::new())
-    }
+/// The result's JSON when it is printed (`--format json`) or written (`--out`), else empty,
+/// and for the text output the text `text` makes. The check that every value is finite (made
+/// for the text alone too: the JSON would have made it), the JSON and the text are made side
+/// by side on the pool, idle once the search is done: they are most of the work after a
+/// search's flights (the main job's check 0.21 M instructions, its text 0.16 M). A
+/// non-finite value fails as [`crate::output::finite_json`] does, whatever else was made.
+fn json_and_text<T: serde::Serialize + Sync>(
+    v: &T,
+    format: Format,
+    out: Option<&OutDir>,
+    text: impl FnOnce() -> String + Send,
+) -> Result<(String, Option<String>)> {
+    let serialise = format == Format::Json || out.is_some();
+    let what = "design result";
+    let ((checked, js), text) = rayon::join(
+        || {
+            rayon::join(
+                || crate::output::check_finite(v, what),
+                || serialise.then(|| serde_json::to_string_pretty(v)),
+            )
+        },
+        || (format == Format::Text).then(text),
+    );
+    checked?;
+    let js = js
+        .transpose()
+        .map_err(|e| CliError::failed(format!("{what}: {e}")))?
+        .unwrap_or_default();
+    Ok((js, text))
 }
 
 /// The chosen mode's flag.
@@ -376,7 +395,7 @@ impl Prepared {
 }
 
 pub fn run(c: &DesignCommand) -> Result<ExitCode> {
-    paradyn_design::warm_up();
+    start();
     check_mode_flags(c)?;
     c.robust.check(c.optimize)?;
     let p = prepare(c)?;
@@ -391,6 +410,29 @@ pub fn run(c: &DesignCommand) -> Result<ExitCode> {
     } else {
         run_sensitivity(c, p)
     }
+}
+
+/// Start the searches' thread pool and build the atmosphere's pressure table on it
+/// ([`paradyn_design::warm_up`]), once per process: `main` calls this before it parses the
+/// arguments when the subcommand is `design`, so that the table (0.59 M instructions) is
+/// built while clap and the scenario file are read instead of holding up the first flight;
+/// [`run`] calls it again (a no-op then).
+///
+/// The pool is rayon's global pool (one thread per core, or `RAYON_NUM_THREADS`) with this
+/// thread as one of its threads: a round of a search then runs on this thread and one thread
+/// fewer is started, instead of this thread handing every round to the pool and sleeping
+/// until it is done (a wake-up and a sleep per round, a dozen rounds in the main job). The
+/// results do not depend on the threads.
+pub fn start() {
+    static START: std::sync::Once = std::sync::Once::new();
+    START.call_once(|| {
+        // Fails only when the pool already runs (nothing in this process starts it before
+        // this) or cannot start its threads; its threads, or rayon's own error, then serve.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .use_current_thread()
+            .build_global();
+        paradyn_design::warm_up();
+    });
 }
 
 fn input(e: DesignError) -> CliError {
@@ -510,6 +552,11 @@ fn print_result(format: Format, js: &str, text: impl FnOnce() -> String) -> Resu
     }
 }
 
+/// The result on stdout: its JSON, or the text [`json_and_text`] made.
+fn print_made(format: Format, js: &str, text: Option<String>) -> Result<()> {
+    print_result(format, js, || text.unwrap_or_default())
+}
+
 fn run_min_altitude(c: &DesignCommand, p: Prepared) -> Result<ExitCode> {
     let mut o = MinAltitudeOptions::default();
     o.range = altitude_range(c, &p, o.range)?;
@@ -519,11 +566,7 @@ fn run_min_altitude(c: &DesignCommand, p: Prepared) -> Result<ExitCode> {
     apply_scan(&mut o.scan, c, Dimension::Length)?;
     let (sc, cons, out, detail) = p.into_parts();
     let r = paradyn_design::min_altitude(&sc.model, &cons, &o).map_err(|e| lib_err(&sc.path, e))?;
-    let js = json_if_used(&r, c.format, out.as_ref())?;
-    // scan.csv is built only for an output directory (it is most of the work after the search).
-    let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
-    write_out(out, &js, csv)?;
-    print_result(c.format, &js, || {
+    let (js, text) = json_and_text(&r, c.format, out.as_ref(), || {
         search_text(
             &format!("{} — minimum release altitude", sc.model.name()),
             ("minimum altitude", r.min_altitude),
@@ -531,6 +574,10 @@ fn run_min_altitude(c: &DesignCommand, p: Prepared) -> Result<ExitCode> {
             (&cons, &sc.model, detail),
         )
     })?;
+    // scan.csv is built only for an output directory (it is most of the work after the search).
+    let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
+    write_out(out, &js, csv)?;
+    print_made(c.format, &js, text)?;
     finish(
         r.min_altitude.is_some(),
         "no release altitude in the range satisfies the constraints",
@@ -569,16 +616,12 @@ fn run_latest_opening(c: &DesignCommand, p: Prepared, event: &str) -> Result<Exi
     apply_scan(&mut scan, c, dim)?;
     o.scan = Some(scan);
     let r = paradyn_design::latest_opening(&sc.model, event, &cons, &o).map_err(|e| lib_err(&sc.path, e))?;
-    let js = json_if_used(&r, c.format, out.as_ref())?;
-    // scan.csv is built only for an output directory (it is most of the work after the search).
-    let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
-    write_out(out, &js, csv)?;
     let what = if dim == Dimension::Length {
         format!("lowest trigger height of {event}")
     } else {
         format!("latest {} of {event}", r.trigger)
     };
-    print_result(c.format, &js, || {
+    let (js, text) = json_and_text(&r, c.format, out.as_ref(), || {
         search_text(
             &format!(
                 "{} — latest opening of {event} at {:.2} m",
@@ -590,6 +633,10 @@ fn run_latest_opening(c: &DesignCommand, p: Prepared, event: &str) -> Result<Exi
             (&cons, &sc.model, detail),
         )
     })?;
+    // scan.csv is built only for an output directory (it is most of the work after the search).
+    let csv = out.as_ref().map(|_| ("scan.csv", scan_csv(&r.search, &sc.model)));
+    write_out(out, &js, csv)?;
+    print_made(c.format, &js, text)?;
     finish(
         r.latest.is_some(),
         "no value of the trigger in the range satisfies the constraints",
@@ -636,15 +683,15 @@ fn run_optimize(c: &DesignCommand, p: Prepared) -> Result<ExitCode> {
     let (sc, cons, out, detail) = p.into_parts();
     let r =
         paradyn_design::optimize(&sc.model, &cons, &vars, objective, &o).map_err(|e| lib_err(&sc.path, e))?;
-    let js = json_if_used(&r, c.format, out.as_ref())?;
+    let (js, text) = json_and_text(&r, c.format, out.as_ref(), || {
+        optimize_text(sc.model.name(), &r, &cons, detail)
+    })?;
     let trace = match &out {
         Some(_) => Some(("trace.csv", trace_csv(&r)?)),
         None => None,
     };
     write_out(out, &js, trace)?;
-    print_result(c.format, &js, || {
-        optimize_text(sc.model.name(), &r, &cons, detail)
-    })?;
+    print_made(c.format, &js, text)?;
     finish(
         r.feasible,
         "the optimiser found no design that satisfies the constraints",
