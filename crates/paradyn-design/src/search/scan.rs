@@ -160,9 +160,10 @@ fn coarse_indices(n: usize) -> Vec<usize> {
 /// Something could change between `a` and `b` (interval `i` of the sorted samples `s`): their
 /// feasibility differs, their discrete state differs, or the constraint slacks allow a change
 /// inside when each row `r` changes at most at twice the steepest secant slope `S_r` of its
-/// relative slack over the interval and its neighbours (see [`Secants::steepest`]). Under that bound a
-/// row with slacks `m_a`, `m_b` can reach zero inside iff `|m_a| + |m_b| < 2·S_r·(b − a)`, and
-/// it stays negative throughout iff both are negative and `|m_a| + |m_b| ≥ 2·S_r·(b − a)`.
+/// relative slack over the interval and its neighbours (see [`Secants::steepest`]). Under that
+/// bound a row with slacks `m_a`, `m_b` can reach zero inside iff `|m_a| + |m_b| < 2·S_r·(b −
+/// a)`, and it stays negative throughout iff both are negative and `|m_a| + |m_b| ≥ 2·S_r·(b −
+/// a)`.
 /// Between two feasible ends an infeasible window needs one row that can reach zero (every
 /// row is tested, not only the worst: a row heading for its limit under a flat worst slack,
 /// another row's, is a change coming); between two infeasible ends a feasible window needs
@@ -760,7 +761,7 @@ pub(crate) fn search(
         summary: answer.at.map(|s| s.summary),
     };
     if full_report {
-        // A full scan's samples (a flight summary each, 67 in the README's main job) take
+        // A full scan's samples (a flight summary each, 64 in the README's main job) take
         // about a sixth of the work after the flights to free: free them on the pool, beside
         // whatever the caller does with the report. Nothing waits for it.
         rayon::spawn(move || drop(samples));
