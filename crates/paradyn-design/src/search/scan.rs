@@ -161,9 +161,9 @@ fn coarse_indices(n: usize) -> Vec<usize> {
 /// feasibility differs, their discrete state differs, or the constraint slacks allow a change
 /// inside when each row `r` changes at most at twice the steepest secant slope `S_r` of its
 /// relative slack over the interval and its neighbours (see [`Secants::steepest`]). Under that
-/// bound a row with slacks `m_a`, `m_b` can reach zero inside iff `|m_a| + |m_b| < 2·S_r·(b −
-/// a)`, and it stays negative throughout iff both are negative and `|m_a| + |m_b| ≥ 2·S_r·(b −
-/// a)`.
+/// bound a row with slacks `m_a`, `m_b` can reach zero inside iff
+/// `|m_a| + |m_b| < 2·S_r·(b − a)`, and it stays negative throughout iff both are negative and
+/// `|m_a| + |m_b| ≥ 2·S_r·(b − a)`.
 /// Between two feasible ends an infeasible window needs one row that can reach zero (every
 /// row is tested, not only the worst: a row heading for its limit under a flat worst slack,
 /// another row's, is a change coming); between two infeasible ends a feasible window needs
