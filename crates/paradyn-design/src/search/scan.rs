@@ -64,6 +64,32 @@ impl Line<'_> {
     fn many(&self, xs: &[(f64, Option<usize>)]) -> Result<Vec<Sample>> {
         xs.par_iter().map(|&(x, k)| self.at_grid(x, k)).collect()
     }
+
+    /// [`Line::many`], with `side`'s flight beside the batch when it is still to fly and the
+    /// batch has an odd number of points (on two threads one of them would wait for the
+    /// batch's last flight).
+    fn many_beside(&self, xs: &[(f64, Option<usize>)], side: &mut Side) -> Result<Vec<Sample>> {
+        match *side {
+            Side::Pending(x) if xs.len() % 2 == 1 => {
+                let (batch, flown) = rayon::join(|| self.many(xs), || self.at(x).map(|s| s.eval));
+                *side = Side::Flown(flown);
+                batch
+            }
+            _ => self.many(xs),
+        }
+    }
+}
+
+/// A flight a search needs but whose result no point of the scan depends on (the scenario's
+/// own value, for the full report), flown in the first round that leaves a thread idle.
+enum Side {
+    /// Nothing to fly.
+    None,
+    /// To fly at this value.
+    Pending(f64),
+    /// Flown: its constraints, or its error, reported where the flight would otherwise have
+    /// been flown (after the bisections), so errors keep their precedence.
+    Flown(Result<Evaluation>),
 }
 
 /// Coarse points flown per batch by the early-stopping (inner) search.
@@ -134,21 +160,22 @@ fn coarse_indices(n: usize) -> Vec<usize> {
 /// Something could change between `a` and `b` (interval `i` of the sorted samples `s`): their
 /// feasibility differs, their discrete state differs, or the constraint slacks allow a change
 /// inside when each row `r` changes at most at twice the steepest secant slope `S_r` of its
-/// relative slack over the interval and its neighbours (see [`steepest`]). Under that bound a
-/// row with slacks `m_a`, `m_b` can reach zero inside iff `|m_a| + |m_b| < 2·S_r·(b − a)`, and
-/// it stays negative throughout iff both are negative and `|m_a| + |m_b| ≥ 2·S_r·(b − a)`.
+/// relative slack over the interval and its neighbours (see [`Secants::steepest`]). Under that
+/// bound a row with slacks `m_a`, `m_b` can reach zero inside iff
+/// `|m_a| + |m_b| < 2·S_r·(b − a)`, and it stays negative throughout iff both are negative and
+/// `|m_a| + |m_b| ≥ 2·S_r·(b − a)`.
 /// Between two feasible ends an infeasible window needs one row that can reach zero (every
 /// row is tested, not only the worst: a row heading for its limit under a flat worst slack,
 /// another row's, is a change coming); between two infeasible ends a feasible window needs
 /// every row non-negative somewhere, so no row that stays negative throughout.
-fn needs_refining(s: &[Sample], i: usize) -> bool {
+fn needs_refining(s: &[Sample], secants: &Secants, i: usize) -> bool {
     let (a, b) = (&s[i], &s[i + 1]);
-    if a.eval.feasible != b.eval.feasible || a.state != b.state {
+    if a.eval.feasible != b.eval.feasible || !secants.same_state[i] {
         return true;
     }
     let rows = a.eval.values.len().min(b.eval.values.len());
     let w = b.x - a.x;
-    let row = |r: usize| (slack(a, r), slack(b, r), 2.0 * steepest(s, i, r) * w);
+    let row = |r: usize| (slack(a, r), slack(b, r), 2.0 * secants.steepest(i, r) * w);
     slack_allows_change(a.eval.feasible, (0..rows).map(row))
 }
 
@@ -169,27 +196,57 @@ fn slack(p: &Sample, r: usize) -> f64 {
 }
 
 /// The secant slope of row `r`'s relative slack over interval `i` of the sorted samples; 0
-/// over an interval whose ends differ in discrete state (a jump, not a slope: that interval is
-/// refined for the state itself) or where the row is missing.
-fn secant(s: &[Sample], i: usize, r: usize) -> f64 {
+/// over an interval whose ends differ in discrete state (`same_state` false: a jump, not a
+/// slope; that interval is refined for the state itself) or where the row is missing.
+fn secant(s: &[Sample], i: usize, r: usize, same_state: bool) -> f64 {
     let (a, b) = (&s[i], &s[i + 1]);
     let d = (slack(b, r) - slack(a, r)).abs() / (b.x - a.x);
-    if a.state != b.state || !d.is_finite() {
+    if !same_state || !d.is_finite() {
         return 0.0;
     }
     d
 }
 
-/// The steepest secant slope of row `r` over interval `i` and its two neighbours.
-fn steepest(s: &[Sample], i: usize, r: usize) -> f64 {
-    let mut slope = secant(s, i, r);
-    if i > 0 {
-        slope = slope.max(secant(s, i - 1, r));
+/// One round's [`secant`] of every interval and row and whether each interval's ends share
+/// their discrete state, computed once: each interval's test reads the secants of its
+/// neighbours too, and the rounds run between the flights, one thread waiting.
+struct Secants {
+    same_state: Vec<bool>,
+    /// `slopes[i * rows + r]`: interval `i`, row `r`.
+    slopes: Vec<f64>,
+    rows: usize,
+}
+
+impl Secants {
+    fn new(s: &[Sample]) -> Self {
+        let same_state: Vec<bool> = s.windows(2).map(|w| w[0].state == w[1].state).collect();
+        let rows = s.iter().map(|p| p.eval.values.len()).max().unwrap_or(0);
+        let slopes = (0..same_state.len())
+            .flat_map(|i| (0..rows).map(move |r| (i, r)))
+            .map(|(i, r)| secant(s, i, r, same_state[i]))
+            .collect();
+        Self {
+            same_state,
+            slopes,
+            rows,
+        }
     }
-    if i + 2 < s.len() {
-        slope = slope.max(secant(s, i + 1, r));
+
+    fn at(&self, i: usize, r: usize) -> f64 {
+        self.slopes[i * self.rows + r]
     }
-    slope
+
+    /// The steepest secant slope of row `r` over interval `i` and its two neighbours.
+    fn steepest(&self, i: usize, r: usize) -> f64 {
+        let mut slope = self.at(i, r);
+        if i > 0 {
+            slope = slope.max(self.at(i - 1, r));
+        }
+        if i + 1 < self.same_state.len() {
+            slope = slope.max(self.at(i + 1, r));
+        }
+        slope
+    }
 }
 
 /// The points that halve the intervals of the sorted samples that need it: an interval
@@ -197,6 +254,7 @@ fn steepest(s: &[Sample], i: usize, r: usize) -> f64 {
 /// middle (whatever its width: the grid is what a full scan promises to fly where anything
 /// could happen); any other interval at its midpoint while it is wider than `resolution`.
 fn to_refine(s: &[Sample], grid: &[f64], resolution: f64) -> Vec<(f64, Option<usize>)> {
+    let secants = Secants::new(s);
     let mut out = Vec::new();
     for i in 0..s.len().saturating_sub(1) {
         let (a, b) = (&s[i], &s[i + 1]);
@@ -207,7 +265,7 @@ fn to_refine(s: &[Sample], grid: &[f64], resolution: f64) -> Vec<(f64, Option<us
         if coarse.is_none() && b.x - a.x <= resolution {
             continue;
         }
-        if needs_refining(s, i) {
+        if needs_refining(s, &secants, i) {
             out.push(match coarse {
                 Some(k) => (grid[k], Some(k)),
                 None => (0.5 * (a.x + b.x), None),
@@ -224,6 +282,7 @@ fn scan_and_refine(
     scan: &ScanOptions,
     early_stop: bool,
     warm: Option<&WarmStart>,
+    side: &mut Side,
     budget: &mut Budget<'_>,
 ) -> Result<Vec<Sample>> {
     let grid = initial_points(range.0, range.1, scan.points);
@@ -263,7 +322,7 @@ fn scan_and_refine(
             .map(|k| (grid[k], Some(k)))
             .collect();
         budget.take(first.len())?;
-        samples.extend(line.many(&first)?);
+        samples.extend(line.many_beside(&first, side)?);
     }
     for _round in 0..MAX_ROUNDS {
         // Without the full report only the samples up to the lowest feasible one decide the
@@ -278,7 +337,7 @@ fn scan_and_refine(
             break;
         }
         budget.take(new.len())?;
-        samples.extend(line.many(&new)?);
+        samples.extend(line.many_beside(&new, side)?);
         samples.sort_by(|a, b| a.x.total_cmp(&b.x));
     }
     Ok(samples)
@@ -644,18 +703,26 @@ pub(crate) fn search(
     let warm_in = warm.as_deref().filter(|_| early_stop);
     let lattice = Lattice::new(range, scan.points, tolerance);
     let hint = warm_in.and_then(|w| w.answer).zip(lattice);
-    let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut budget)?;
-    let scenario_value = line.ev.value(line.label, line.param)?;
+    // The flight at the scenario's own value (full report) runs beside the first round of the
+    // scan that has an odd number of points, else beside the bisections (which leave a thread
+    // free whenever a round flies one point).
+    let scenario = line.ev.value(line.label, line.param);
+    let mut side = match &scenario {
+        Ok(v) if full_report => Side::Pending(*v),
+        _ => Side::None,
+    };
+    let samples = scan_and_refine(line, range, scan, early_stop, warm_in, &mut side, &mut budget)?;
+    let scenario_value = scenario?;
     let bisect = |budget: &mut Budget<'_>| {
         crossings_and_answer(line, &samples, tolerance, extreme, full_report, hint, budget)
     };
-    // The flight at the scenario's own value (full report) runs beside the bisections, which
-    // leave a thread free whenever a round flies one point.
-    let ((crossings, answer), at_scenario) = if full_report {
-        let (bisected, at) = rayon::join(|| bisect(&mut budget), || line.at(scenario_value));
-        (bisected?, Some(at?.eval))
-    } else {
-        (bisect(&mut budget)?, None)
+    let ((crossings, answer), at_scenario) = match side {
+        Side::Pending(x) => {
+            let (bisected, at) = rayon::join(|| bisect(&mut budget), || line.at(x));
+            (bisected?, Some(at?.eval))
+        }
+        Side::Flown(at) => (bisect(&mut budget)?, Some(at?)),
+        Side::None => (bisect(&mut budget)?, None),
     };
     if let Some(w) = warm {
         *w = WarmStart {
@@ -693,6 +760,12 @@ pub(crate) fn search(
         evaluation: answer.at.as_ref().map(|s| s.eval.clone()),
         summary: answer.at.map(|s| s.summary),
     };
+    if full_report {
+        // A full scan's samples (a flight summary each, 64 in the README's main job) take
+        // about a sixth of the work after the flights to free: free them on the pool, beside
+        // whatever the caller does with the report. Nothing waits for it.
+        rayon::spawn(move || drop(samples));
+    }
     Ok((report, answer.value))
 }
 
