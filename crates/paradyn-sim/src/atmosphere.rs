@@ -184,19 +184,49 @@ impl Air {
                 if z > Z_TOP {
                     return None;
                 }
-                // `T0 − L·min(z, 11 km)`: above the tropopause the same operations on its
-                // height as `T0 − L·Z_TROPOPAUSE`.
-                let t_std = T0 - LAPSE * z.min(Z_TROPOPAUSE);
-                let lapse = if z <= Z_TROPOPAUSE { LAPSE } else { 0.0 };
                 let p = pressure_in(table, z);
-                let inv_t = 1.0 / (t_std + temperature_offset);
-                let rho = p * inv_t * (1.0 / R_AIR);
-                // dp/dz = −g p/(R T_std) (standard pressure law); dT/dz = −L below 11 km.
-                let drho = rho * (lapse * inv_t - (G / R_AIR) / t_std);
-                Some((rho, drho))
+                Some(isa_density(z, temperature_offset, p))
             }
         }
     }
+
+    /// [`Air::density`] where it is the interpolated pressure table's (the ISA between
+    /// −1000 m and 20 km above sea level, which lies below the top) or constant; `None`
+    /// elsewhere — above the top, below the table, not a number — where the caller takes
+    /// [`Air::density`]'s way. The same numbers as [`Air::density`] where `Some`, with
+    /// neither the top's comparison (the table's range implies it) nor a call on the way
+    /// (the closed form's `powf`, `exp`): the right-hand side's hot path
+    /// (`flight::stage`).
+    #[inline(always)]
+    pub(crate) fn density_tabled(&self, h: f64) -> Option<(f64, f64)> {
+        match *self {
+            Self::Constant { density } => Some((density, 0.0)),
+            Self::Isa {
+                ground_elevation,
+                temperature_offset,
+                table,
+            } => {
+                let z = h + ground_elevation;
+                let p = table_pressure(table, z)?;
+                Some(isa_density(z, temperature_offset, p))
+            }
+        }
+    }
+}
+
+/// The ISA's `ρ` and `dρ/dh` at `z` m above sea level with temperature offset `dt` and the
+/// standard pressure `p` there.
+#[inline(always)]
+fn isa_density(z: f64, dt: f64, p: f64) -> (f64, f64) {
+    // `T0 − L·min(z, 11 km)`: above the tropopause the same operations on its height as
+    // `T0 − L·Z_TROPOPAUSE`.
+    let t_std = T0 - LAPSE * z.min(Z_TROPOPAUSE);
+    let lapse = if z <= Z_TROPOPAUSE { LAPSE } else { 0.0 };
+    let inv_t = 1.0 / (t_std + dt);
+    let rho = p * inv_t * (1.0 / R_AIR);
+    // dp/dz = −g p/(R T_std) (standard pressure law); dT/dz = −L below 11 km.
+    let drho = rho * (lapse * inv_t - (G / R_AIR) / t_std);
+    (rho, drho)
 }
 
 /// The standard pressure law in closed form (Pa) at `z` m above sea level: troposphere
@@ -263,15 +293,26 @@ pub fn standard_pressure(z: f64) -> f64 {
 /// [`standard_pressure`] with the table at hand.
 #[inline(always)]
 fn pressure_in(table: &PressureTable, z: f64) -> f64 {
+    match table_pressure(table, z) {
+        Some(p) => p,
+        None => standard_pressure_exact(z),
+    }
+}
+
+/// The table's pressure at `z` (m above sea level) where it covers `z`, `[−1000 m, 20 km)`;
+/// `None` elsewhere and for NaN.
+#[inline(always)]
+fn table_pressure(table: &PressureTable, z: f64) -> Option<f64> {
     let s = (z - TABLE_Z0) * (1.0 / TABLE_DZ);
     // `s ∈ [0, TABLE_N − 1)` exactly when its (saturating) truncation `i` indexes the table
     // and `u = s − i ≥ 0` (`s ∈ (−1, 0)` truncates to 0 with `u < 0`; NaN gives `u` NaN):
-    // one float comparison, not two. i32 converts cheaply, both ways.
+    // one float comparison, not two. i32 converts cheaply, both ways. `z ≥ 20 km` gives
+    // `s ≥ TABLE_N − 1` (both roundings are monotone and exact at the last knot).
     let i = s as i32;
     let u = s - f64::from(i);
     match table.get(i as usize) {
-        Some(&[c0, c1, c2, c3]) if u >= 0.0 => c0 + u * (c1 + u * (c2 + u * c3)),
-        _ => standard_pressure_exact(z),
+        Some(&[c0, c1, c2, c3]) if u >= 0.0 => Some(c0 + u * (c1 + u * (c2 + u * c3))),
+        _ => None,
     }
 }
 
@@ -302,6 +343,37 @@ mod tests {
         // The first knot itself is in the table.
         let first = pressure_table()[0][0];
         assert_eq!(standard_pressure(-1000.0), first);
+    }
+
+    #[test]
+    fn tabled_density_is_the_density_where_given() {
+        for atm in [
+            Atmosphere::isa(0.0, 0.0),
+            Atmosphere::isa(-400.0, -20.0),
+            Atmosphere::isa(1200.0, 15.0),
+            Atmosphere::Constant { density: 1.1 },
+        ] {
+            let air = atm.air();
+            let ge = atm.ground_elevation();
+            let isa = matches!(atm, Atmosphere::Isa { .. });
+            let mut h = -700.0;
+            while h <= Z_TOP + 50.0 {
+                match air.density_tabled(h) {
+                    Some(d) => assert_eq!(Some(d), air.density(h), "h = {h}"),
+                    None => assert!(isa && !(-1000.0..Z_TOP).contains(&(h + ge)), "h = {h}"),
+                }
+                h += 0.731;
+            }
+            // The top itself is the closed form's, above it there is no air.
+            let top = atm.max_release_height();
+            if isa {
+                assert_eq!(air.density_tabled(top), None);
+                assert!(air.density(top).is_some());
+                assert_eq!(air.density_tabled(top + 1e-9), None);
+                assert!(air.density_tabled(top - 1e-3).is_some());
+            }
+            assert_eq!(air.density_tabled(f64::NAN).is_some(), !isa);
+        }
     }
 
     #[test]

@@ -73,6 +73,27 @@ pub fn polynomial_and_rate(a: f64, b: f64, b_int: Option<i32>, tau: f64) -> (f64
         Some(n) => tau.powi(n),
         None => tau.powf(b - 1.0),
     };
+    with_power(a, b, tau, p)
+}
+
+/// [`polynomial_and_rate`] for `B` = 1, 2 or 3 (`b_int` is `Some(B)`): the same numbers,
+/// with `τ^(B−1)` by at most one multiplication, no call. Panics for another `B` (the caller
+/// chooses it for these only).
+#[inline(always)]
+pub fn polynomial_and_rate_low(a: f64, b: f64, b_int: Option<i32>, tau: f64) -> (f64, f64) {
+    let tau = tau.clamp(0.0, 1.0);
+    let p = match b_int {
+        Some(1) => 1.0,
+        Some(2) => tau,
+        Some(3) => tau * tau,
+        _ => unreachable!("B = {b} is not 1, 2 or 3"),
+    };
+    with_power(a, b, tau, p)
+}
+
+/// `S*` and `dS*/dτ` at `τ ∈ [0, 1]` from `p = τ^(B−1)`.
+#[inline(always)]
+fn with_power(a: f64, b: f64, tau: f64, p: f64) -> (f64, f64) {
     (
         a * p * tau + (1.0 - a) * tau * tau,
         a * b * p + 2.0 * (1.0 - a) * tau,
@@ -142,6 +163,23 @@ mod tests {
         }
         assert_eq!(integer_exponent(3.0), Some(3));
         assert_eq!(integer_exponent(2.5), None);
+    }
+
+    #[test]
+    fn low_exponents_give_the_general_numbers() {
+        let bits = |(s, r): (f64, f64)| (s.to_bits(), r.to_bits());
+        for b in [1.0, 2.0, 3.0] {
+            for a in [1.0, 0.4, 1.3, 0.0] {
+                for tau in [-0.1, 0.0, 1e-9, 0.05, 0.3, 0.77, 1.0 - 1e-12, 1.0, 1.5] {
+                    let k = integer_exponent(b);
+                    assert_eq!(
+                        bits(polynomial_and_rate_low(a, b, k, tau)),
+                        bits(polynomial_and_rate(a, b, k, tau)),
+                        "a={a} b={b} tau={tau}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -325,38 +325,177 @@ fn rhs_light<const N: usize>(
 /// and retried smaller (a trial stage may probe there; an accepted state never lies there);
 /// `aux.out_of_atmosphere` records that one did, so that a step that cannot avoid it (the
 /// store climbs out) is reported as [`Error::OutOfAtmosphere`] ([`step_within_atmosphere`]).
-struct StepRhs<'a> {
+///
+/// The evaluations go through [`StageFns`]'s functions, specialised for the piece's kind.
+struct StepRhs<'a, const N: usize> {
     cfg: &'a Config,
     env: &'a Env<'a>,
     aux: &'a mut Aux,
+    stage: StageFns<N>,
     /// The last evaluation at a step's new point.
     end: Point,
 }
 
-impl<'a> StepRhs<'a> {
+impl<'a, const N: usize> StepRhs<'a, N> {
     fn new(cfg: &'a Config, env: &'a Env<'a>, aux: &'a mut Aux) -> Self {
         Self {
             cfg,
             env,
             aux,
+            stage: StageFns::of(cfg, env),
             end: Point::default(),
         }
     }
 }
 
-impl<const N: usize> Rhs<N> for StepRhs<'_> {
+impl<const N: usize> Rhs<N> for StepRhs<'_, N> {
     #[inline]
     fn eval(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
+        (self.stage.eval)(self.cfg, self.env, t, y, dy, self.aux);
     }
     #[inline]
     fn eval_step_end(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        self.end = rhs_core::<N>(self.cfg, self.env, t, y, dy, self.aux, true);
+        (self.stage.end)(self.cfg, self.env, t, y, dy, self.aux, &mut self.end);
     }
     #[inline]
     fn step_accepted(&mut self) {
         loads_at::<N>(self.cfg, &self.end, self.aux);
     }
+}
+
+/// The integrator's evaluations of a piece ([`StepRhs`]): [`rhs_core`] with
+/// `nan_above_top`, as functions specialised for the piece's kind of sum ([`Sum`]) and its
+/// wind (calm or not), chosen once per step. A specialised function does not dispatch on
+/// the configuration at each evaluation, calls nothing (the general function takes over,
+/// as a tail call, where the density is not the table's: [`Air::density_tabled`]), and so
+/// saves no registers either. It is [`rhs_core`] with the branches the piece does not
+/// take removed at compile time: the same operations, the same numbers.
+#[derive(Clone, Copy)]
+struct StageFns<const N: usize> {
+    eval: EvalFn<N>,
+    end: EndFn<N>,
+}
+
+/// A stage's evaluation: the derivative only.
+type EvalFn<const N: usize> = fn(&Config, &Env, f64, &[f64; N], &mut [f64; N], &mut Aux);
+/// The evaluation at a step's new point: the derivative and what the loads need (written in
+/// place: a returned [`Point`] would be copied).
+type EndFn<const N: usize> = fn(&Config, &Env, f64, &[f64; N], &mut [f64; N], &mut Aux, &mut Point);
+
+/// [`rhs_at`]'s specialisations (its `SUM` and `WIND`): read the configuration at run time.
+const ANY: u8 = 0;
+/// `SUM`: [`Sum::Store`].
+const STORE: u8 = 1;
+/// `SUM`: [`Sum::OneFull`].
+const FULL: u8 = 2;
+/// `SUM`: [`Sum::OneFilling`] with `B` = 1, 2 or 3 ([`crate::filling::polynomial_and_rate_low`]).
+const FILLING: u8 = 3;
+/// `WIND`: calm ([`Env::calm`]).
+const CALM: u8 = 1;
+/// `WIND`: not calm.
+const WINDY: u8 = 2;
+
+impl<const N: usize> StageFns<N> {
+    /// The functions for the piece of `cfg` in `env`.
+    fn of(cfg: &Config, env: &Env) -> Self {
+        match (sum_kind(cfg), env.calm) {
+            (STORE, true) => Self::kind::<STORE, CALM>(),
+            (STORE, false) => Self::kind::<STORE, WINDY>(),
+            (FULL, true) => Self::kind::<FULL, CALM>(),
+            (FULL, false) => Self::kind::<FULL, WINDY>(),
+            (FILLING, true) => Self::kind::<FILLING, CALM>(),
+            (FILLING, false) => Self::kind::<FILLING, WINDY>(),
+            _ => Self {
+                eval: general_stage::<N>,
+                end: general_end::<N>,
+            },
+        }
+    }
+
+    fn kind<const SUM: u8, const WIND: u8>() -> Self {
+        Self {
+            eval: stage::<N, SUM, WIND>,
+            end: stage_end::<N, SUM, WIND>,
+        }
+    }
+}
+
+/// The `SUM` the stage functions of `cfg`'s piece are specialised for ([`StageFns`]).
+fn sum_kind(cfg: &Config) -> u8 {
+    match &cfg.sum {
+        Sum::Store => STORE,
+        Sum::OneFull { .. } => FULL,
+        Sum::OneFilling(Term {
+            filling: Some(Shape {
+                b_int: Some(1..=3), ..
+            }),
+            ..
+        }) => FILLING,
+        Sum::OneFilling(_) | Sum::Terms => ANY,
+    }
+}
+
+/// [`EvalFn`] specialised ([`StageFns`]).
+fn stage<const N: usize, const SUM: u8, const WIND: u8>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; N],
+    dy: &mut [f64; N],
+    aux: &mut Aux,
+) {
+    if let Some((rho, drho)) = env.air.density_tabled(y[1]) {
+        if rhs_at::<N, SUM, WIND>(cfg, env, t, y, dy, rho, drho).is_some() {
+            return;
+        }
+    }
+    general_stage::<N>(cfg, env, t, y, dy, aux);
+}
+
+/// [`EndFn`] specialised ([`StageFns`]).
+fn stage_end<const N: usize, const SUM: u8, const WIND: u8>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; N],
+    dy: &mut [f64; N],
+    aux: &mut Aux,
+    end: &mut Point,
+) {
+    if let Some((rho, drho)) = env.air.density_tabled(y[1]) {
+        if let Some(p) = rhs_at::<N, SUM, WIND>(cfg, env, t, y, dy, rho, drho) {
+            *end = p;
+            return;
+        }
+    }
+    general_end::<N>(cfg, env, t, y, dy, aux, end);
+}
+
+/// [`EvalFn`] for any piece ([`rhs_core`]).
+#[inline(never)]
+fn general_stage<const N: usize>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; N],
+    dy: &mut [f64; N],
+    aux: &mut Aux,
+) {
+    rhs_core::<N>(cfg, env, t, y, dy, aux, true);
+}
+
+/// [`EndFn`] for any piece ([`rhs_core`]).
+#[inline(never)]
+fn general_end<const N: usize>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; N],
+    dy: &mut [f64; N],
+    aux: &mut Aux,
+    end: &mut Point,
+) {
+    *end = rhs_core::<N>(cfg, env, t, y, dy, aux, true);
 }
 
 /// What the loads (eq. 5) and the load factor need from one evaluation of the right-hand
@@ -401,8 +540,7 @@ fn rhs_core<const N: usize>(
     aux: &mut Aux,
     nan_above_top: bool,
 ) -> Point {
-    let (h, vx, vh) = (y[1], y[2], y[3]);
-    let (rho, drho) = match env.air.density(h) {
+    let (rho, drho) = match env.air.density(y[1]) {
         Some(d) => d,
         None => {
             aux.out_of_atmosphere = true;
@@ -415,10 +553,38 @@ fn rhs_core<const N: usize>(
             }
         }
     };
+    match rhs_at::<N, ANY, ANY>(cfg, env, t, y, dy, rho, drho) {
+        Some(p) => p,
+        None => unreachable!("the general evaluation takes every state"),
+    }
+}
+
+/// [`rhs_core`] with the density `rho`, `drho` at `y`'s height; specialised for a piece
+/// whose sum is `SUM` and wind `WIND` ([`StageFns`]) or not (`ANY`). A specialised one
+/// leaves still air (`Va` zero or NaN: `û` is then a fixed choice) to the general one: `None`
+/// there, before anything is written.
+#[inline(always)]
+fn rhs_at<const N: usize, const SUM: u8, const WIND: u8>(
+    cfg: &Config,
+    env: &Env,
+    t: f64,
+    y: &[f64; N],
+    dy: &mut [f64; N],
+    rho: f64,
+    drho: f64,
+) -> Option<Point> {
+    let (vx, vh) = (y[2], y[3]);
+    let h = y[1];
+    let calm = match WIND {
+        CALM => true,
+        WINDY => false,
+        _ => env.calm,
+    };
+    debug_assert_eq!(calm, env.calm, "a stage specialised for another wind");
     // Calm: `w = 0`, `dw/dh = 0`, and `ẇ` is not formed. `v − 0` is `v` exactly, and adding
     // the zero `m_a·ẇ·û` leaves `along` as it is: `along` is never −0 (its first operand,
     // the thrust sum, starts from +0, and a difference is −0 only from a −0 minuend).
-    let (ux, uy, wind_rate) = if env.calm {
+    let (ux, uy, wind_rate) = if calm {
         (vx, if N == PLANAR { 0.0 } else { y[IVY] }, None)
     } else {
         let (w, dwdh) = wind_at::<N>(env, h);
@@ -437,6 +603,8 @@ fn rhs_core<const N: usize>(
         // Planar: û_y is 0 by construction (and `normal` then folds to model 1's).
         let ey = if N == PLANAR { 0.0 } else { uy * inv };
         (ux * inv, ey, uh * inv)
+    } else if SUM != ANY {
+        return None;
     } else {
         (1.0, 0.0, 0.0)
     };
@@ -444,25 +612,28 @@ fn rhs_core<const N: usize>(
     let path = if N == PLANAR { 0.0 } else { y[IS] };
     // The single term's values are kept for its load ([`Point::one`]).
     let mut one = (0.0, 0.0, 0.0);
+    let any = SUM == ANY;
     let (cds, ma, mdot) = match &cfg.sum {
-        Sum::Store => (cfg.cds_store, 0.0, 0.0),
+        Sum::Store if any || SUM == STORE => (cfg.cds_store, 0.0, 0.0),
         Sum::OneFull {
             total,
             count,
             k,
             full,
-        } => {
+        } if any || SUM == FULL => {
             // Summed as the loop does.
             one = full.values(*k, rho, drho, vh);
             (*total, 0.0 + count * one.1, 0.0 + count * one.2)
         }
-        Sum::OneFilling(term) => {
-            one = term_values::<N>(term, t, path, va, rho, drho, vh);
+        Sum::OneFilling(term) if any || SUM == FILLING => {
+            one = term_values::<N, SUM>(term, t, path, va, rho, drho, vh);
             let mut acc = (cfg.cds_store, 0.0, 0.0);
             add_term(&mut acc, term.count, one);
             acc
         }
-        Sum::Terms => sum_terms::<N>(cfg, t, path, va, rho, drho, vh),
+        Sum::Terms if any => sum_terms::<N>(cfg, t, path, va, rho, drho, vh),
+        // [`StageFns::of`] chooses the specialisation from the configuration.
+        _ => unreachable!("a stage specialised for another kind of piece"),
     };
     let q = 0.5 * rho * va * va;
     let drag = q * cds;
@@ -496,7 +667,7 @@ fn rhs_core<const N: usize>(
     } else {
         wdx * ex + wdy * ey
     };
-    Point {
+    Some(Point {
         t,
         path,
         rho,
@@ -512,7 +683,7 @@ fn rhs_core<const N: usize>(
         ay,
         ah,
         one,
-    }
+    })
 }
 
 /// The loads (eq. 5) of every term, the load factor and the point's other by-products into
@@ -539,7 +710,7 @@ fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
 #[inline(always)]
 fn term_load<const N: usize>(cfg: &Config, term: &Term, p: &Point) -> f64 {
     let (cdsi, ma_i, mdot_i) = match cfg.sum {
-        Sum::Terms => term_values::<N>(term, p.t, p.path, p.va, p.rho, p.drho, p.vh),
+        Sum::Terms => term_values::<N, ANY>(term, p.t, p.path, p.va, p.rho, p.drho, p.vh),
         // `term` is the piece's only one: its values came with the point.
         _ => p.one,
     };
@@ -635,7 +806,7 @@ fn sum_terms<const N: usize>(
 ) -> (f64, f64, f64) {
     let mut acc = (cfg.cds_store, 0.0, 0.0);
     for term in &cfg.terms {
-        let values = term_values::<N>(term, t, path, va, rho, drho, vh);
+        let values = term_values::<N, ANY>(term, t, path, va, rho, drho, vh);
         add_term(&mut acc, term.count, values);
     }
     acc
@@ -652,9 +823,11 @@ fn add_term(acc: &mut (f64, f64, f64), count: f64, values: (f64, f64, f64)) {
 
 /// Drag area `(CdS)_i`, added mass `m_a,i` and its rate `ṁ_a,i` of one canopy at `t`, air
 /// path `path` and air speed `va`. A planar flight has only time-law terms. A full stage's
-/// drag area and its powers are the piece's constants ([`Term::full`]).
+/// drag area and its powers are the piece's constants ([`Term::full`]). `SUM` is
+/// [`FILLING`] in the stage specialised for a single filling stage with `B` = 1, 2 or 3
+/// (which calls no power function), else [`ANY`].
 #[inline(always)]
-fn term_values<const N: usize>(
+fn term_values<const N: usize, const SUM: u8>(
     term: &Term,
     t: f64,
     path: f64,
@@ -679,7 +852,11 @@ fn term_values<const N: usize>(
         (t - term.origin) * term.inv_scale
     };
     // S* = Aτ^B + (1−A)τ², dS*/dτ = A B τ^(B−1) + 2(1−A)τ (eq. 13).
-    let (s, ds) = crate::filling::polynomial_and_rate(fill.a, fill.b, fill.b_int, tau);
+    let (s, ds) = if SUM == FILLING {
+        crate::filling::polynomial_and_rate_low(fill.a, fill.b, fill.b_int, tau)
+    } else {
+        crate::filling::polynomial_and_rate(fill.a, fill.b, fill.b_int, tau)
+    };
     let cdsi = term.cds_base + term.cds_span * s;
     let dcds = term.cds_span * ds * dtau;
     let sq = cdsi.sqrt();
@@ -2738,5 +2915,160 @@ fn parachute_report(c: &Canopy, p: &Parachute) -> ParachuteReport {
                 peak_load_g: st.peak.as_ref().map(g),
             })
             .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A stage of a piece's kind: two canopies of (CdS)_0 = 30 m², reefed to 10 %, filling
+    /// from t = 12 s for 0.2 s (or along 9 m of air path), or full (`filling` None).
+    fn term(filling: Option<(f64, f64)>, law: FillLaw) -> Term {
+        Term {
+            chute: 0,
+            count: 2.0,
+            cds_base: 3.0,
+            cds_span: 27.0,
+            k: 0.66,
+            origin: if law == FillLaw::Time { 12.0 } else { 900.0 },
+            inv_scale: if law == FillLaw::Time { 5.0 } else { 1.0 / 9.0 },
+            law,
+            filling: filling.map(|(a, b)| Shape {
+                a,
+                b,
+                b_int: crate::filling::integer_exponent(b),
+            }),
+            full: FullStage::new(3.0, 27.0),
+        }
+    }
+
+    fn config(terms: Vec<Term>, rate_term: bool) -> Config {
+        let mut cfg = Config {
+            mass: 74.1,
+            weight: 74.1 * G,
+            cds_store: 0.0074,
+            terms,
+            thrust_par: 200.0,
+            thrust_perp_accel: -0.7,
+            rate_term,
+            ..Config::default()
+        };
+        cfg.sum = Sum::of(cfg.cds_store, &cfg.terms);
+        cfg
+    }
+
+    /// Every piece kind the stage functions are specialised for, and two they are not.
+    fn configs(law: FillLaw) -> Vec<(Config, u8)> {
+        let mut out = Vec::new();
+        for rate in [true, false] {
+            out.push((config(vec![], rate), STORE));
+            out.push((config(vec![term(None, law)], rate), FULL));
+            for (a, b) in [(1.0, 1.0), (1.0, 2.0), (0.4, 3.0), (1.3, 3.0)] {
+                out.push((config(vec![term(Some((a, b)), law)], rate), FILLING));
+            }
+            out.push((config(vec![term(Some((0.7, 2.5)), law)], rate), ANY));
+            out.push((
+                config(vec![term(None, law), term(Some((1.0, 3.0)), law)], rate),
+                ANY,
+            ));
+        }
+        out
+    }
+
+    fn model(atmosphere: serde_json::Value, wind: Option<serde_json::Value>) -> Model {
+        let mut v: serde_json::Value =
+            serde_json::from_str(include_str!("../../../configs/sirac.json")).unwrap();
+        v["atmosphere"] = atmosphere;
+        if let Some(w) = wind {
+            v["wind"] = w;
+        }
+        Model::from_value(&v).unwrap()
+    }
+
+    /// The specialised stage functions give the general evaluation's numbers, bit for bit,
+    /// for every kind of piece, atmosphere and wind, at heights in and out of the pressure
+    /// table (and above the top), in still air and before, during and after a fill.
+    fn check<const N: usize>(m: &Model, states: &[[f64; N]], law: FillLaw) {
+        let track = m.wind.track(m.release.heading);
+        for &(h0, vh0) in &[(300.0, -20.0), (6000.0, -50.0)] {
+            let env = Env {
+                atm: &m.atmosphere,
+                air: m.atmosphere.air(),
+                band: if N == PLANAR {
+                    m.wind.band(h0, vh0)
+                } else {
+                    track.band(h0, vh0)
+                },
+                calm: m.wind.is_calm(),
+            };
+            for (cfg, kind) in configs(law) {
+                assert_eq!(sum_kind(&cfg), kind);
+                let fns = StageFns::<N>::of(&cfg, &env);
+                for y in states {
+                    for t in [11.9, 12.0, 12.07, 12.19, 12.2, 12.6] {
+                        let (mut a0, mut a1) = (Aux::default(), Aux::default());
+                        let (mut d0, mut d1) = ([0.0; N], [0.0; N]);
+                        general_stage::<N>(&cfg, &env, t, y, &mut d0, &mut a0);
+                        (fns.eval)(&cfg, &env, t, y, &mut d1, &mut a1);
+                        let bits = |d: &[f64; N]| d.map(f64::to_bits);
+                        assert_eq!(bits(&d0), bits(&d1), "kind {kind} t {t} y {y:?}");
+                        assert_eq!(a0.out_of_atmosphere, a1.out_of_atmosphere);
+                        let (mut p0, mut p1) = (Point::default(), Point::default());
+                        general_end::<N>(&cfg, &env, t, y, &mut d0, &mut a0, &mut p0);
+                        (fns.end)(&cfg, &env, t, y, &mut d1, &mut a1, &mut p1);
+                        assert_eq!(bits(&d0), bits(&d1), "kind {kind} t {t} y {y:?}");
+                        // Debug prints each number exactly (shortest round trip, signed zeros).
+                        assert_eq!(format!("{p0:?}"), format!("{p1:?}"), "kind {kind} t {t} y {y:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Heights: below the pressure table (with the ground 400 m below sea level), at the
+    /// ground, low, about the tropopause, just below and at the table's end (the top), above.
+    const HEIGHTS: [f64; 10] = [
+        -900.0, 0.0, 457.2, 10_999.5, 11_000.0, 11_003.7, 19_999.99, 20_000.0, 20_400.0, 400.0,
+    ];
+
+    #[test]
+    fn specialised_stages_are_the_general_evaluation() {
+        let isa = |e: &str, dt: &str| serde_json::json!({"model": "isa", "ground_elevation": e, "temperature_offset": dt});
+        let along = serde_json::json!([
+            {"height": "0 m", "speed": "4 m/s", "direction": "0 deg"},
+            {"height": "300 m", "speed": "9 m/s", "direction": "0 deg"}
+        ]);
+        let across = serde_json::json!([
+            {"height": "0 m", "speed": "4 m/s", "direction": "300 deg"},
+            {"height": "500 m", "speed": "11 m/s", "direction": "350 deg"}
+        ]);
+        let atmospheres = [
+            isa("0 m", "0 K"),
+            isa("-400 m", "-20 K"),
+            isa("1200 m", "15 K"),
+            serde_json::json!({"model": "constant", "density": "1.1 kg/m3"}),
+        ];
+        let velocities = [(41.15, 0.0), (30.0, -20.0), (0.0, 0.0), (-5.0, 3.0), (9.0, -6.2)];
+        for atm in atmospheres {
+            for wind in [None, Some(along.clone())] {
+                let m = model(atm.clone(), wind);
+                let states: Vec<[f64; PLANAR]> = HEIGHTS
+                    .iter()
+                    .flat_map(|&h| velocities.map(|(vx, vh)| [10.0, h, vx, vh]))
+                    .collect();
+                check::<PLANAR>(&m, &states, FillLaw::Time);
+            }
+            for wind in [None, Some(across.clone())] {
+                let m = model(atm.clone(), wind);
+                let states: Vec<[f64; SPATIAL]> = HEIGHTS
+                    .iter()
+                    .flat_map(|&h| velocities.map(|(vx, vh)| [10.0, h, vx, vh, -3.0, 1.5, 902.0]))
+                    .collect();
+                for law in [FillLaw::Time, FillLaw::Distance] {
+                    check::<SPATIAL>(&m, &states, law);
+                }
+            }
+        }
     }
 }
