@@ -313,7 +313,22 @@ fn rhs_light<const N: usize>(
     dy: &mut [f64; N],
     aux: &mut Aux,
 ) {
-    rhs_core::<N>(cfg, env, t, y, dy, aux, false);
+    light_fn::<N>(cfg, env)(cfg, env, t, y, dy, aux);
+}
+
+/// [`rhs_light`]'s function for the piece of `cfg` in `env`: specialised as the integrator's
+/// stages are ([`StageFns`]), with the general one's evaluation above the top (the density
+/// at the top, `nan_above_top` false).
+fn light_fn<const N: usize>(cfg: &Config, env: &Env) -> EvalFn<N> {
+    match (sum_kind(cfg), env.calm) {
+        (STORE, true) => stage::<N, STORE, CALM, false>,
+        (STORE, false) => stage::<N, STORE, WINDY, false>,
+        (FULL, true) => stage::<N, FULL, CALM, false>,
+        (FULL, false) => stage::<N, FULL, WINDY, false>,
+        (FILLING, true) => stage::<N, FILLING, CALM, false>,
+        (FILLING, false) => stage::<N, FILLING, WINDY, false>,
+        _ => general_stage::<N, false>,
+    }
 }
 
 /// The integrator's stages light; at a step's new point (`Rhs::eval_step_end`) the
@@ -406,7 +421,7 @@ impl<const N: usize> StageFns<N> {
             (FILLING, true) => Self::kind::<FILLING, CALM>(),
             (FILLING, false) => Self::kind::<FILLING, WINDY>(),
             _ => Self {
-                eval: general_stage::<N>,
+                eval: general_stage::<N, true>,
                 end: general_end::<N>,
             },
         }
@@ -414,7 +429,7 @@ impl<const N: usize> StageFns<N> {
 
     fn kind<const SUM: u8, const WIND: u8>() -> Self {
         Self {
-            eval: stage::<N, SUM, WIND>,
+            eval: stage::<N, SUM, WIND, true>,
             end: stage_end::<N, SUM, WIND>,
         }
     }
@@ -435,8 +450,8 @@ fn sum_kind(cfg: &Config) -> u8 {
     }
 }
 
-/// [`EvalFn`] specialised ([`StageFns`]).
-fn stage<const N: usize, const SUM: u8, const WIND: u8>(
+/// [`EvalFn`] specialised ([`StageFns`]), [`rhs_core`]'s `nan_above_top` `TOP_NAN`.
+fn stage<const N: usize, const SUM: u8, const WIND: u8, const TOP_NAN: bool>(
     cfg: &Config,
     env: &Env,
     t: f64,
@@ -449,7 +464,7 @@ fn stage<const N: usize, const SUM: u8, const WIND: u8>(
             return;
         }
     }
-    general_stage::<N>(cfg, env, t, y, dy, aux);
+    general_stage::<N, TOP_NAN>(cfg, env, t, y, dy, aux);
 }
 
 /// [`EndFn`] specialised ([`StageFns`]).
@@ -471,9 +486,9 @@ fn stage_end<const N: usize, const SUM: u8, const WIND: u8>(
     general_end::<N>(cfg, env, t, y, dy, aux, end);
 }
 
-/// [`EvalFn`] for any piece ([`rhs_core`]).
+/// [`EvalFn`] for any piece ([`rhs_core`] with `nan_above_top` `TOP_NAN`).
 #[inline(never)]
-fn general_stage<const N: usize>(
+fn general_stage<const N: usize, const TOP_NAN: bool>(
     cfg: &Config,
     env: &Env,
     t: f64,
@@ -481,7 +496,7 @@ fn general_stage<const N: usize>(
     dy: &mut [f64; N],
     aux: &mut Aux,
 ) {
-    rhs_core::<N>(cfg, env, t, y, dy, aux, true);
+    rhs_core::<N>(cfg, env, t, y, dy, aux, TOP_NAN);
 }
 
 /// [`EndFn`] for any piece ([`rhs_core`]).
@@ -3009,11 +3024,14 @@ mod tests {
                     for t in [11.9, 12.0, 12.07, 12.19, 12.2, 12.6] {
                         let (mut a0, mut a1) = (Aux::default(), Aux::default());
                         let (mut d0, mut d1) = ([0.0; N], [0.0; N]);
-                        general_stage::<N>(&cfg, &env, t, y, &mut d0, &mut a0);
+                        general_stage::<N, true>(&cfg, &env, t, y, &mut d0, &mut a0);
                         (fns.eval)(&cfg, &env, t, y, &mut d1, &mut a1);
                         let bits = |d: &[f64; N]| d.map(f64::to_bits);
                         assert_eq!(bits(&d0), bits(&d1), "kind {kind} t {t} y {y:?}");
                         assert_eq!(a0.out_of_atmosphere, a1.out_of_atmosphere);
+                        rhs_core::<N>(&cfg, &env, t, y, &mut d0, &mut a0, false);
+                        rhs_light::<N>(&cfg, &env, t, y, &mut d1, &mut a1);
+                        assert_eq!(bits(&d0), bits(&d1), "light: kind {kind} t {t} y {y:?}");
                         let (mut p0, mut p1) = (Point::default(), Point::default());
                         general_end::<N>(&cfg, &env, t, y, &mut d0, &mut a0, &mut p0);
                         (fns.end)(&cfg, &env, t, y, &mut d1, &mut a1, &mut p1);
