@@ -705,10 +705,11 @@ fn rhs_at<const N: usize, const SUM: u8, const WIND: u8>(
 /// `aux`, from the evaluation `p` of [`rhs_core`].
 #[inline(always)]
 fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
-    for term in &cfg.terms {
-        let f = term_load::<N>(cfg, term, p);
-        aux.loads[term.chute] = f.max(0.0);
-        aux.slack[term.chute] = f.min(0.0);
+    match (&cfg.sum, cfg.terms.as_slice()) {
+        // A single term's values came with the point: no loop (whose general terms would
+        // keep registers saved).
+        (Sum::OneFull { .. } | Sum::OneFilling(_), [term]) => load_into::<N>(cfg, term, p, aux),
+        (_, terms) => loads_of_terms::<N>(cfg, terms, p, aux),
     }
     aux.rho = p.rho;
     aux.air_speed = p.va;
@@ -718,6 +719,23 @@ fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
     aux.ay = p.ay;
     aux.ah = p.ah;
     aux.load_factor = load_factor::<N>(p);
+}
+
+/// [`loads_at`]'s loop over the terms of a piece with several; out of line.
+#[inline(never)]
+fn loads_of_terms<const N: usize>(cfg: &Config, terms: &[Term], p: &Point, aux: &mut Aux) {
+    for term in terms {
+        load_into::<N>(cfg, term, p, aux);
+    }
+}
+
+/// The load of one canopy of `term` at `p` into `aux` ([`term_load`]), split into the
+/// load and the slack.
+#[inline(always)]
+fn load_into<const N: usize>(cfg: &Config, term: &Term, p: &Point, aux: &mut Aux) {
+    let f = term_load::<N>(cfg, term, p);
+    aux.loads[term.chute] = f.max(0.0);
+    aux.slack[term.chute] = f.min(0.0);
 }
 
 /// The load formula of one canopy of `term` at `p` (eq. 5):
