@@ -250,6 +250,21 @@ fn wind_at<const N: usize>(env: &Env, h: f64) -> ([f64; 2], [f64; 2]) {
     }
 }
 
+/// The environment of a piece starting at state `y` ([`Sim::env`]).
+fn env_at<'a, const N: usize>(m: &'a Model, track: &TrackWind, y: &[f64; N]) -> Env<'a> {
+    let (h, vh) = (y[1], y[3]);
+    Env {
+        atm: &m.atmosphere,
+        air: m.atmosphere.air(),
+        band: if N == PLANAR {
+            m.wind.band(h, vh)
+        } else {
+            track.band(h, vh)
+        },
+        calm: m.wind.is_calm(),
+    }
+}
+
 /// The air speed `Va = |v − w|` of state `y`.
 #[inline(always)]
 fn air_speed<const N: usize>(env: &Env, y: &[f64; N]) -> f64 {
@@ -331,10 +346,13 @@ fn light_fn<const N: usize>(cfg: &Config, env: &Env) -> EvalFn<N> {
     }
 }
 
-/// The integrator's stages light; at a step's new point (`Rhs::eval_step_end`) the
-/// quantities the loads need are kept, and the loads and load factor are computed from them
-/// only when the step is accepted (`Rhs::step_accepted`), not on rejected tries: after an
-/// accepted step `aux` holds the loads and load factor at the step's end.
+/// The integrator's stages light; at an attempt's new point (`Rhs::eval_step_end`) the loads
+/// and the load factor are computed with the derivative, from the values in registers: the
+/// last such call of an accepted step is at its end ([`Rhs::eval_step_end`]'s contract), so
+/// after an accepted step `aux` holds the loads and load factor there. A rejected attempt's
+/// loads (a few per flight) are overwritten; keeping the evaluation's point to compute them
+/// only on acceptance (`Rhs::step_accepted`) cost more: 2.3 k instructions of a standard
+/// flight's 199 k to store and reload the point at every attempt.
 ///
 /// A stage above the atmosphere's top has a non-finite derivative, so the attempt is rejected
 /// and retried smaller (a trial stage may probe there; an accepted state never lies there);
@@ -347,8 +365,6 @@ struct StepRhs<'a, const N: usize> {
     env: &'a Env<'a>,
     aux: &'a mut Aux,
     stage: StageFns<N>,
-    /// The last evaluation at a step's new point.
-    end: Point,
 }
 
 impl<'a, const N: usize> StepRhs<'a, N> {
@@ -358,7 +374,6 @@ impl<'a, const N: usize> StepRhs<'a, N> {
             env,
             aux,
             stage: StageFns::of(cfg, env),
-            end: Point::default(),
         }
     }
 }
@@ -370,11 +385,7 @@ impl<const N: usize> Rhs<N> for StepRhs<'_, N> {
     }
     #[inline]
     fn eval_step_end(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        (self.stage.end)(self.cfg, self.env, t, y, dy, self.aux, &mut self.end);
-    }
-    #[inline]
-    fn step_accepted(&mut self) {
-        loads_at::<N>(self.cfg, &self.end, self.aux);
+        (self.stage.end)(self.cfg, self.env, t, y, dy, self.aux);
     }
 }
 
@@ -393,9 +404,9 @@ struct StageFns<const N: usize> {
 
 /// A stage's evaluation: the derivative only.
 type EvalFn<const N: usize> = fn(&Config, &Env, f64, &[f64; N], &mut [f64; N], &mut Aux);
-/// The evaluation at a step's new point: the derivative and what the loads need (written in
-/// place: a returned [`Point`] would be copied).
-type EndFn<const N: usize> = fn(&Config, &Env, f64, &[f64; N], &mut [f64; N], &mut Aux, &mut Point);
+/// The evaluation at an attempt's new point: the derivative, and the loads and the load
+/// factor into `aux` ([`loads_at`], from the point in registers).
+type EndFn<const N: usize> = EvalFn<N>;
 
 /// [`rhs_at`]'s specialisations (its `SUM` and `WIND`): read the configuration at run time.
 const ANY: u8 = 0;
@@ -475,15 +486,14 @@ fn stage_end<const N: usize, const SUM: u8, const WIND: u8>(
     y: &[f64; N],
     dy: &mut [f64; N],
     aux: &mut Aux,
-    end: &mut Point,
 ) {
     if let Some((rho, drho)) = env.air.density_tabled(y[1]) {
         if let Some(p) = rhs_at::<N, SUM, WIND>(cfg, env, t, y, dy, rho, drho) {
-            *end = p;
+            loads_at::<N>(cfg, &p, aux);
             return;
         }
     }
-    general_end::<N>(cfg, env, t, y, dy, aux, end);
+    general_end::<N>(cfg, env, t, y, dy, aux);
 }
 
 /// [`EvalFn`] for any piece ([`rhs_core`] with `nan_above_top` `TOP_NAN`).
@@ -508,9 +518,9 @@ fn general_end<const N: usize>(
     y: &[f64; N],
     dy: &mut [f64; N],
     aux: &mut Aux,
-    end: &mut Point,
 ) {
-    *end = rhs_core::<N>(cfg, env, t, y, dy, aux, true);
+    let p = rhs_core::<N>(cfg, env, t, y, dy, aux, true);
+    loads_at::<N>(cfg, &p, aux);
 }
 
 /// What the loads (eq. 5) and the load factor need from one evaluation of the right-hand
@@ -707,8 +717,8 @@ fn rhs_at<const N: usize, const SUM: u8, const WIND: u8>(
 fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
     match (&cfg.sum, cfg.terms.as_slice()) {
         // A single term's values came with the point: no loop (whose general terms would
-        // keep registers saved).
-        (Sum::OneFull { .. } | Sum::OneFilling(_), [term]) => load_into::<N>(cfg, term, p, aux),
+        // keep registers saved in the specialised end-point functions, [`StageFns`]).
+        (Sum::OneFull { .. } | Sum::OneFilling(_), [term]) => set_load::<N>(cfg, term, p, aux),
         (_, terms) => loads_of_terms::<N>(cfg, terms, p, aux),
     }
     aux.rho = p.rho;
@@ -725,14 +735,13 @@ fn loads_at<const N: usize>(cfg: &Config, p: &Point, aux: &mut Aux) {
 #[inline(never)]
 fn loads_of_terms<const N: usize>(cfg: &Config, terms: &[Term], p: &Point, aux: &mut Aux) {
     for term in terms {
-        load_into::<N>(cfg, term, p, aux);
+        set_load::<N>(cfg, term, p, aux);
     }
 }
 
-/// The load of one canopy of `term` at `p` into `aux` ([`term_load`]), split into the
-/// load and the slack.
+/// The load of one canopy of `term` at `p` and its slack-riser value into `aux`.
 #[inline(always)]
-fn load_into<const N: usize>(cfg: &Config, term: &Term, p: &Point, aux: &mut Aux) {
+fn set_load<const N: usize>(cfg: &Config, term: &Term, p: &Point, aux: &mut Aux) {
     let f = term_load::<N>(cfg, term, p);
     aux.loads[term.chute] = f.max(0.0);
     aux.slack[term.chute] = f.min(0.0);
@@ -1077,17 +1086,7 @@ impl<'a, const N: usize> Sim<'a, N> {
     /// The environment of a piece starting at the current state: the wind band it runs in
     /// is the one the store moves into from its height ([`Band`]).
     fn env(&self) -> Env<'a> {
-        let (h, vh) = (self.y[1], self.y[3]);
-        Env {
-            atm: &self.m.atmosphere,
-            air: self.m.atmosphere.air(),
-            band: if N == PLANAR {
-                self.m.wind.band(h, vh)
-            } else {
-                self.track.band(h, vh)
-            },
-            calm: self.m.wind.is_calm(),
-        }
+        env_at::<N>(self.m, self.track, &self.y)
     }
 
     fn air_speed(&self, y: &[f64; N]) -> f64 {
@@ -1244,8 +1243,10 @@ impl<'a, const N: usize> Sim<'a, N> {
     /// Time-law stage fulls and disreefs due now. True when a disreef changed a stage.
     fn advance_stages(&mut self) -> bool {
         let (t, h, path) = (self.t, self.y[1], self.path());
-        let env = self.env();
-        let y = self.y;
+        // The air speed a disreef starts its stage with (the environment only then: most
+        // instants have none).
+        let (m, track, y) = (self.m, self.track, self.y);
+        let va = || air_speed::<N>(&env_at(m, track, &y), &y);
         let mut disreefed = false;
         for (c, p) in self.chutes.iter_mut().zip(&self.m.parachutes) {
             if let Phase::Filling(fill) = c.phase {
@@ -1262,7 +1263,7 @@ impl<'a, const N: usize> Sim<'a, N> {
                     Phase::Full(_) => fill.ratio,
                     _ => fill.fraction(t, path),
                 };
-                c.start_stage(p, fill.stage + 1, t, f, air_speed::<N>(&env, &y), path);
+                c.start_stage(p, fill.stage + 1, t, f, va(), path);
                 disreefed = true;
             }
         }
@@ -1273,7 +1274,9 @@ impl<'a, const N: usize> Sim<'a, N> {
     fn start_fills(&mut self) -> bool {
         let t = self.t;
         let mut started = false;
-        let va = self.air_speed(&self.y);
+        // The air speed, formed when a line stretch is due (most instants have none).
+        let (m, track, y) = (self.m, self.track, self.y);
+        let mut air_speed_now = None;
         let (h, path) = (self.y[1], self.path());
         for (c, p) in self.chutes.iter_mut().zip(&self.m.parachutes) {
             let Phase::Deployed {
@@ -1286,6 +1289,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             if !due(line_stretch, t) {
                 continue;
             }
+            let va = *air_speed_now.get_or_insert_with(|| air_speed::<N>(&env_at(m, track, &y), &y));
             if va < AIRFLOW_START * (1.0 - 1e-4) {
                 // No airflow to inflate it (t_f = C√S/V0 would be unbounded): it waits
                 // until the air speed reaches AIRFLOW_START.
@@ -1494,17 +1498,22 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
     }
 
-    fn update_peaks(&mut self, t: f64, aux: &Aux, mass_now: f64) {
+    /// Count the evaluation `aux` at `t` in the peaks of the load factor and of the loads of
+    /// the piece's canopies with a stage in progress (filling or full): the terms of `cfg`, in
+    /// canopy order ([`Sim::config_into`]; the phases do not change within a piece).
+    fn update_peaks(&mut self, t: f64, aux: &Aux, cfg: &Config) {
         if aux.load_factor > self.peak_n.value {
             self.peak_n = Peak {
                 value: aux.load_factor,
                 time: t,
             };
         }
-        for (i, c) in self.chutes.iter_mut().enumerate() {
-            if c.phase.fill().is_none() {
+        let mass_now = cfg.mass;
+        for term in &cfg.terms {
+            let i = term.chute;
+            let Some(c) = self.chutes.get_mut(i) else {
                 continue;
-            }
+            };
             c.record.sample(aux.loads[i], t, mass_now);
             let s = aux.slack[i];
             if s < 0.0 {
@@ -1576,7 +1585,7 @@ impl<'a, const N: usize> Sim<'a, N> {
             let mut dy = [0.0; N];
             rhs(cfg, &env, self.t, &self.y, &mut dy, &mut aux);
             self.check_aux(&aux)?;
-            self.update_peaks(self.t, &aux, cfg.mass);
+            self.update_peaks(self.t, &aux, cfg);
             if self.opts.trajectory {
                 self.piece_start_row(cfg, &aux, std::mem::take(&mut last_event_names));
             }
@@ -1724,8 +1733,8 @@ impl<'a, const N: usize> Sim<'a, N> {
         still.load_factor = 1.0;
         still.loads.iter_mut().for_each(|l| *l = 0.0);
         still.slack.iter_mut().for_each(|l| *l = 0.0);
-        self.update_peaks(t0, &still, cfg.mass);
-        self.update_peaks(t_next, &still, cfg.mass);
+        self.update_peaks(t0, &still, cfg);
+        self.update_peaks(t_next, &still, cfg);
         if self.opts.trajectory {
             let dt = self.m.solver.output_interval;
             let mut guard = 0usize;
@@ -1793,39 +1802,32 @@ impl<'a, const N: usize> Sim<'a, N> {
             }
             let (t_old, y_old, f_old) = ode.point();
             let t_step = grading.map_or(t_next, |g| g.step_end(t_old).min(t_next));
-            let mut dense = step_within_atmosphere(&mut ode, t_step, cfg, env, aux)?;
-            // aux is filled below at the point where this step ends (step end or root).
+            // The step's dense output goes straight into the ring of the piece's steps (one
+            // copy of it per step); aux is filled below at the point where this step ends (step
+            // end or root).
+            let dense = step_onto(&mut ode, t_step, cfg, env, aux, &mut track.steps)?;
             let (t_new, y_new, _) = ode.point();
             let root = self.earliest_root(
                 cfg,
                 env,
-                &track,
+                &track.roots,
                 &b.heights,
-                &dense,
+                dense,
                 (t_old, &y_old),
                 (t_new, &y_new),
             );
             let (t_end, y_end, stop) = match root {
                 Some(root) => {
                     let start = (t_old, y_old, f_old);
-                    let (tr, yr) = land_on_root(
-                        &mut ode,
-                        cfg,
-                        env,
-                        aux,
-                        root,
-                        start,
-                        t_next,
-                        &mut track.steps,
-                        &mut dense,
-                    )?;
+                    let (tr, yr) =
+                        land_on_root(&mut ode, cfg, env, aux, root, start, t_next, &mut track.steps)?;
                     (tr, yr, Some(root.1))
                 }
                 // `aux` already holds the full evaluation at (t_new, y_new).
                 None => (t_new, y_new, (t_new >= t_next).then_some(Stop::Breakpoint)),
             };
             let last = stop.is_some();
-            self.step_peaks(cfg, env, &mut b, &mut track, &dense, (t_old, t_end), last, aux);
+            self.step_peaks(cfg, env, &mut b, &mut track, (t_old, t_end), last, aux);
             self.step_jerk(
                 cfg,
                 env,
@@ -1836,10 +1838,10 @@ impl<'a, const N: usize> Sim<'a, N> {
                 &mut b.evals,
             );
             if self.sampling > 0 {
-                self.sample_step(cfg, env, &b, &track, &dense, (t_old, &y_old), (t_end, &y_end));
+                self.sample_step(cfg, env, &b, &track, (t_old, &y_old), (t_end, &y_end));
             }
             if self.opts.trajectory {
-                self.step_rows(cfg, env, &dense, t_old, (t_end, &y_end), stop, aux);
+                self.step_rows(cfg, env, &track.steps, t_old, (t_end, &y_end), stop, aux);
             }
             if let Some(why) = stop {
                 self.stats = add(self.stats, ode.work());
@@ -1946,18 +1948,20 @@ impl<'a, const N: usize> Sim<'a, N> {
         }
         PieceTrack {
             t_piece,
-            y_start: self.y,
-            retro: is_retro(cfg),
-            awaiting_air: self.chutes.iter().any(|c| {
-                matches!(
-                    c.phase,
-                    Phase::Deployed {
-                        waiting_for_air: true,
-                        ..
-                    }
-                )
-            }),
-            stall: stall_speed(self.m.solver.atol),
+            roots: PieceRoots {
+                y_start: self.y,
+                retro: is_retro(cfg),
+                awaiting_air: self.chutes.iter().any(|c| {
+                    matches!(
+                        c.phase,
+                        Phase::Deployed {
+                            waiting_for_air: true,
+                            ..
+                        }
+                    )
+                }),
+                stall: stall_speed(self.m.solver.atol),
+            },
             steps: Ring::default(),
             prev_acc: [aux.ax, aux.ah, aux.ay],
             jhist: [f64::NEG_INFINITY, j0],
@@ -1974,7 +1978,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &self,
         cfg: &Config,
         env: &Env,
-        track: &PieceTrack<D, N>,
+        track: &PieceRoots<N>,
         heights: &[(usize, f64)],
         dense: &D,
         (t_old, y_old): (f64, &[f64; N]),
@@ -2030,21 +2034,24 @@ impl<'a, const N: usize> Sim<'a, N> {
                 );
             }
         }
-        // The airflow and stall thresholds, in that order (most pieces have neither).
-        let mut speed = |threshold: f64, why: Stop| {
-            consider(
-                va(y_old) - threshold,
-                va(y_new) - threshold,
-                &|t| va(&dense.at(t)) - threshold,
-                why,
-                f64::NAN,
-            );
-        };
-        if track.awaiting_air {
-            speed(AIRFLOW_START, Stop::Airflow);
-        }
-        if track.retro {
-            speed(track.stall, Stop::Stall);
+        // The airflow and stall thresholds, in that order (most pieces have neither: the
+        // closure is formed only for those that have one).
+        if track.awaiting_air || track.retro {
+            let mut speed = |threshold: f64, why: Stop| {
+                consider(
+                    va(y_old) - threshold,
+                    va(y_new) - threshold,
+                    &|t| va(&dense.at(t)) - threshold,
+                    why,
+                    f64::NAN,
+                );
+            };
+            if track.awaiting_air {
+                speed(AIRFLOW_START, Stop::Airflow);
+            }
+            if track.retro {
+                speed(track.stall, Stop::Stall);
+            }
         }
         root
     }
@@ -2060,13 +2067,12 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         b: &mut Buffers<N>,
         track: &mut PieceTrack<D, N>,
-        dense: &D,
         (t_old, t_end): (f64, f64),
         last: bool,
         aux: &Aux,
     ) {
         let mass = cfg.mass;
-        self.update_peaks(t_end, aux, mass);
+        self.update_peaks(t_end, aux, cfg);
         b.evals.clear();
         let prev = track.prev_acc;
         let da2 = (aux.ax - prev[0]).powi(2) + (aux.ah - prev[1]).powi(2);
@@ -2077,15 +2083,16 @@ impl<'a, const N: usize> Sim<'a, N> {
         };
         track.chord = da2.sqrt() / (t_end - t_old).max(1e-300);
         track.prev_acc = [aux.ax, aux.ah, aux.ay];
-        let steps = &mut track.steps;
-        steps.push(*dense);
+        // The step's dense output is the ring's newest already ([`step_onto`]).
+        let steps = &track.steps;
         const NONE: f64 = f64::NEG_INFINITY;
-        for q in 0..b.tracked.len() {
-            if !b.tracked[q].on {
+        for (q, tracked) in b.tracked.iter_mut().enumerate() {
+            if !tracked.on {
                 continue;
             }
-            let [a, c0] = b.tracked[q].hist;
+            let [a, c0] = tracked.hist;
             let c = tracked_sample(aux, q);
+            tracked.hist = [c0, c];
             // `c0` is the sample at t_old, between the previous step (if any) and this one.
             if is_local_max(a, c0, c) && c0 + spread(a, c0, c) >= self.running_peak(q) {
                 let lo = steps.get(1).map_or(t_old, |d| d.span().0);
@@ -2095,7 +2102,6 @@ impl<'a, const N: usize> Sim<'a, N> {
             if last && is_local_max(c0, c, NONE) && c + spread(c0, c, NONE) >= self.running_peak(q) {
                 self.refine_sample(cfg, env, steps, q, (t_old, t_end), Some(c), &mut b.evals, mass);
             }
-            b.tracked[q].hist = [c0, c];
         }
     }
 
@@ -2151,10 +2157,13 @@ impl<'a, const N: usize> Sim<'a, N> {
         env: &Env,
         b: &Buffers<N>,
         track: &PieceTrack<D, N>,
-        dense: &D,
         (t_old, y_old): (f64, &[f64; N]),
         (t_end, y_end): (f64, &[f64; N]),
     ) {
+        // The step's dense output: the ring's newest (after a step the ring is never empty).
+        let Some(dense) = track.steps.newest() else {
+            return;
+        };
         let n = self.sampling;
         let mut scratch = self.new_aux();
         for j in 0..=n {
@@ -2196,7 +2205,7 @@ impl<'a, const N: usize> Sim<'a, N> {
         &mut self,
         cfg: &Config,
         env: &Env,
-        dense: &D,
+        steps: &Ring<D>,
         t_old: f64,
         (t_end, y_end): (f64, &[f64; N]),
         stop: Option<Stop>,
@@ -2207,7 +2216,10 @@ impl<'a, const N: usize> Sim<'a, N> {
         while self.next_output <= t_end && guard < 10_000_000 {
             let to = self.next_output;
             if to > t_old {
-                let yy = dense.at(to);
+                // The step's dense output: the ring's newest (never empty after a step).
+                let Some(yy) = steps.newest().map(|d| d.at(to)) else {
+                    break;
+                };
                 let mut a2 = self.new_aux();
                 let mut dy = [0.0; N];
                 rhs(cfg, env, to, &yy, &mut dy, &mut a2);
@@ -2506,6 +2518,22 @@ impl<'a, const N: usize> Sim<'a, N> {
 struct PieceTrack<D, const N: usize> {
     /// Start of the piece.
     t_piece: f64,
+    /// What [`Sim::earliest_root`] needs besides the step (a field of its own, borrowed
+    /// beside the ring that holds the step's dense output).
+    roots: PieceRoots<N>,
+    /// The dense outputs of the last three steps (the newest the current step's, from
+    /// [`step_onto`]).
+    steps: Ring<D>,
+    /// `(ax, ah, ay)` at the last step end.
+    prev_acc: [f64; 3],
+    /// The jerk's last two samples (the piece's start value, then step chords).
+    jhist: [f64; 2],
+    /// The chord `|Δa|/Δt` of the last step.
+    chord: f64,
+}
+
+/// The piece's constants of the root search ([`Sim::earliest_root`]).
+struct PieceRoots<const N: usize> {
     /// State at the start of the piece.
     y_start: [f64; N],
     /// A backward thrust above the weight ([`is_retro`]): the stall threshold is a root.
@@ -2514,14 +2542,6 @@ struct PieceTrack<D, const N: usize> {
     awaiting_air: bool,
     /// [`stall_speed`] of the solver's `atol`.
     stall: f64,
-    /// The dense outputs of the last three steps.
-    steps: Ring<D>,
-    /// `(ax, ah, ay)` at the last step end.
-    prev_acc: [f64; 3],
-    /// The jerk's last two samples (the piece's start value, then step chords).
-    jhist: [f64; 2],
-    /// The chord `|Δa|/Δt` of the last step.
-    chord: f64,
 }
 
 /// Quantity `q` of an evaluation: the load factor (`q = 0`) or parachute `q − 1`'s load.
@@ -2561,16 +2581,41 @@ fn step_within_atmosphere<S: Stepper<N>, const N: usize>(
 ) -> Result<S::Dense> {
     let step = ode.step(t_end, &mut StepRhs::new(cfg, env, aux));
     let outside = std::mem::take(&mut aux.out_of_atmosphere);
+    step.map_err(|e| step_error(ode, env, e, outside))
+}
+
+/// [`step_within_atmosphere`] into `ring`: the step's dense output is moved into the ring's
+/// next slot straight from the stepper's result (not copied through the caller's frames) and
+/// a reference to it returned.
+#[inline(always)]
+fn step_onto<'r, S: Stepper<N>, const N: usize>(
+    ode: &mut S,
+    t_end: f64,
+    cfg: &Config,
+    env: &Env,
+    aux: &mut Aux,
+    ring: &'r mut Ring<S::Dense>,
+) -> Result<&'r S::Dense> {
+    let step = ode.step(t_end, &mut StepRhs::new(cfg, env, aux));
+    let outside = std::mem::take(&mut aux.out_of_atmosphere);
     match step {
-        Ok(d) => Ok(d),
-        Err(_) if outside => {
-            let (time, y, _) = ode.point();
-            Err(Error::OutOfAtmosphere {
-                time,
-                altitude: y[1] + env.atm.ground_elevation(),
-            })
+        Ok(d) => Ok(ring.push(d)),
+        Err(e) => Err(step_error(ode, env, e, outside)),
+    }
+}
+
+/// The error of a failed step: [`Error::OutOfAtmosphere`] at the last accepted point when its
+/// attempts probed above the atmosphere's top (`outside`), else the integrator's.
+#[cold]
+fn step_error<S: Stepper<N>, const N: usize>(ode: &S, env: &Env, e: ode::OdeError, outside: bool) -> Error {
+    if outside {
+        let (time, y, _) = ode.point();
+        Error::OutOfAtmosphere {
+            time,
+            altitude: y[1] + env.atm.ground_elevation(),
         }
-        Err(e) => Err(e.into()),
+    } else {
+        e.into()
     }
 }
 
@@ -2611,7 +2656,8 @@ impl Grading {
 /// Newton steps on `t` (`dh/dt = vh`), each a second-order Taylor step of the state over the
 /// tiny correction, bring it within 1 nm. Leaves `aux` holding the full evaluation at the
 /// returned point. A distance-law stage full lies inside a step that straddles the kink of
-/// `S*` at `τ = 1`, whose interpolant is poor there: the redone step's replaces `dense`.
+/// `S*` at `τ = 1`, whose interpolant is poor there: the redone step's replaces the step's
+/// own in `steps` (the ring's newest).
 #[allow(clippy::too_many_arguments)]
 fn land_on_root<S: Stepper<N>, const N: usize>(
     ode: &mut S,
@@ -2622,7 +2668,6 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
     (t_old, y_old, f_old): (f64, [f64; N], [f64; N]),
     t_next: f64,
     steps: &mut Ring<S::Dense>,
-    dense: &mut S::Dense,
 ) -> Result<(f64, [f64; N])> {
     let mut tr = tr0;
     ode.rewind(t_old, y_old, f_old);
@@ -2634,11 +2679,13 @@ fn land_on_root<S: Stepper<N>, const N: usize>(
         }
         let d = step_within_atmosphere(ode, tr, cfg, env, aux)?;
         if stage_full {
-            // The redo may take several steps: the earlier ones join the ring.
+            // The redo may take several steps: the earlier ones join the ring (the first
+            // replaces the step's own, the ring's newest).
             if d.span().0 > t_old {
-                steps.push(*dense);
+                steps.push(d);
+            } else {
+                steps.replace_newest(d);
             }
-            *dense = d;
         }
         redone = true;
     }
@@ -2733,7 +2780,8 @@ fn maximize_in<G: FnMut(f64) -> f64>(
 
 /// `b` is a local maximum of the samples `a, b, c` (`−∞` stands for "no neighbour").
 fn is_local_max(a: f64, b: f64, c: f64) -> bool {
-    b.is_finite() && b >= a && b >= c && (b > a || b > c)
+    // The comparisons first (a rising or falling sequence fails one of them at once).
+    b >= c && b >= a && (b > a || b > c) && b.is_finite()
 }
 
 /// How much the samples around `b` vary: a bound of how far a smooth maximum between them
@@ -2762,10 +2810,28 @@ impl<D> Default for Ring<D> {
 }
 
 impl<D> Ring<D> {
-    /// Add the newest step, dropping the oldest.
-    fn push(&mut self, d: D) {
-        self.slots[self.head] = Some(d);
-        self.head = (self.head + 1) % 3;
+    /// Add the newest step, dropping the oldest; returns it.
+    #[inline(always)]
+    fn push(&mut self, d: D) -> &D {
+        let slot = &mut self.slots[self.head];
+        self.head = if self.head == 2 { 0 } else { self.head + 1 };
+        slot.insert(d)
+    }
+
+    /// Replace the newest step (none yet: add it).
+    fn replace_newest(&mut self, d: D) {
+        let newest = if self.head == 0 { 2 } else { self.head - 1 };
+        match &mut self.slots[newest] {
+            Some(slot) => *slot = d,
+            None => {
+                self.push(d);
+            }
+        }
+    }
+
+    /// The newest step.
+    fn newest(&self) -> Option<&D> {
+        self.get(2)
     }
 
     /// Entry `i`: 0 the oldest, 2 the newest.
@@ -3050,12 +3116,18 @@ mod tests {
                         rhs_core::<N>(&cfg, &env, t, y, &mut d0, &mut a0, false);
                         rhs_light::<N>(&cfg, &env, t, y, &mut d1, &mut a1);
                         assert_eq!(bits(&d0), bits(&d1), "light: kind {kind} t {t} y {y:?}");
-                        let (mut p0, mut p1) = (Point::default(), Point::default());
-                        general_end::<N>(&cfg, &env, t, y, &mut d0, &mut a0, &mut p0);
-                        (fns.end)(&cfg, &env, t, y, &mut d1, &mut a1, &mut p1);
+                        // The end point's loads and load factor into `aux` (one parachute).
+                        let fresh = || Aux {
+                            loads: vec![0.0],
+                            slack: vec![0.0],
+                            ..Aux::default()
+                        };
+                        let (mut a0, mut a1) = (fresh(), fresh());
+                        general_end::<N>(&cfg, &env, t, y, &mut d0, &mut a0);
+                        (fns.end)(&cfg, &env, t, y, &mut d1, &mut a1);
                         assert_eq!(bits(&d0), bits(&d1), "kind {kind} t {t} y {y:?}");
                         // Debug prints each number exactly (shortest round trip, signed zeros).
-                        assert_eq!(format!("{p0:?}"), format!("{p1:?}"), "kind {kind} t {t} y {y:?}");
+                        assert_eq!(format!("{a0:?}"), format!("{a1:?}"), "kind {kind} t {t} y {y:?}");
                     }
                 }
             }

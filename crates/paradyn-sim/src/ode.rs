@@ -177,8 +177,35 @@ pub trait Tableau<const N: usize>: Copy + std::fmt::Debug + PartialEq {
     fn stages() -> Self::Stages;
     /// Zeroed dense-output rows.
     fn rows() -> Self::Rows;
-    /// The scaled error norm of an attempt of size `h` from `y` to `y_new`.
+    /// The scaled error norm of an attempt of size `h` from `y` to `y_new`. It must take
+    /// every stage of the attempt (`k[0..STAGES]`, and `k[STAGES]` if `FSAL_IN_ATTEMPT`) into
+    /// a sum that is not finite when the stage is not, zero weights included (as
+    /// [`weighted`] does): the stage states and the propagated solution skip zero weights, so
+    /// the norm is what rejects an attempt with a stage that is not finite where the solution
+    /// weights it by zero.
     fn error(settings: &Settings, h: f64, y: &[f64; N], y_new: &[f64; N], k: &[[f64; N]]) -> f64;
+}
+
+/// `S` stages of `N` components on a 16-byte boundary (a [`Tableau::Stages`]): the stage sums
+/// then load two components at a time with aligned loads, which x86-64's SSE2 arithmetic
+/// takes as memory operands (and [`Rk`], holding them, puts its state on the same boundary).
+/// It saves about 0.45 % of a standard flight's instructions and changes no result.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(16))]
+pub struct AlignedStages<const N: usize, const S: usize>(pub [[f64; N]; S]);
+
+impl<const N: usize, const S: usize> AsRef<[[f64; N]]> for AlignedStages<N, S> {
+    #[inline(always)]
+    fn as_ref(&self) -> &[[f64; N]] {
+        &self.0
+    }
+}
+
+impl<const N: usize, const S: usize> AsMut<[[f64; N]]> for AlignedStages<N, S> {
+    #[inline(always)]
+    fn as_mut(&mut self) -> &mut [[f64; N]] {
+        &mut self.0
+    }
 }
 
 /// Dense output of one accepted step: `y(t)` for `t` in `[t0, t0 + h]`.
@@ -244,33 +271,43 @@ pub struct Rk<T: Tableau<N>, const N: usize> {
     pub stats: Stats,
 }
 
-/// `out = y + h Σ_j a_j k_j` (the state at which a stage is evaluated).
+/// `out = y + h Σ_j a_j k_j` (the state at which a stage is evaluated; zero weights skipped).
 #[inline(always)]
 fn stage_state<const N: usize>(y: &[f64; N], h: f64, a: &[f64], k: &[[f64; N]], out: &mut [f64; N]) {
-    // Stage by stage over all components (each component sums in stage order).
-    let mut acc = [0.0; N];
-    for (aj, kj) in a.iter().zip(k) {
-        for i in 0..N {
-            acc[i] += aj * kj[i];
-        }
-    }
+    let acc = combination::<N, true>(a, k);
     for i in 0..N {
         out[i] = y[i] + h * acc[i];
     }
 }
 
-/// `out[i] = h Σ_j w_j k_j[i]` (each component sums in stage order).
+/// `out[i] = h Σ_j w_j k_j[i]` over every stage, zero weights included: what a
+/// [`Tableau::error`] sums, so that a stage that is not finite makes the norm not finite
+/// (`0 · ∞` is NaN) although the solution skips it.
 #[inline(always)]
 pub(crate) fn weighted<const N: usize>(h: f64, w: &[f64], k: &[[f64; N]], out: &mut [f64; N]) {
-    let mut acc = [0.0; N];
-    for (wj, kj) in w.iter().zip(k) {
-        for i in 0..N {
-            acc[i] += wj * kj[i];
-        }
-    }
+    let acc = combination::<N, false>(w, k);
     for i in 0..N {
         out[i] = h * acc[i];
     }
+}
+
+/// `Σ_j w_j k_j` component by component, summed in stage order from the first product, and
+/// without the products of zero weights if `SKIP_ZEROS` (the weights are the tableau's
+/// constants: the tests fold away, and so does the start at `−0`, as `−0 + x` is `x` for every
+/// `x`; a start at `+0` would cost an addition per component and turn a first product of `−0`
+/// into `+0`). Against a plain sum from `+0` over every weight the result differs at most by
+/// the sign of a zero, when the terms are finite.
+#[inline(always)]
+fn combination<const N: usize, const SKIP_ZEROS: bool>(w: &[f64], k: &[[f64; N]]) -> [f64; N] {
+    let mut acc = [-0.0; N];
+    for (&wj, kj) in w.iter().zip(k) {
+        if wj != 0.0 || !SKIP_ZEROS {
+            for i in 0..N {
+                acc[i] += wj * kj[i];
+            }
+        }
+    }
+    acc
 }
 
 /// Whether every value is finite, without a branch per value: `v · 0` is `±0` for a finite
@@ -292,6 +329,28 @@ fn all_finite<const N: usize>(rows: &[[f64; N]]) -> bool {
 /// drivers reject an attempt whose new state is not finite whatever its error norm.
 #[inline(always)]
 pub(crate) fn scale_max(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `a.min(b)` for a `b` that is not NaN (a NaN `a` gives `b`, as `f64::min` does), as one
+/// `minsd`: `f64::min` must also handle a NaN `b`, which costs four more instructions.
+#[inline(always)]
+fn min_of(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `a.max(b)` for a `b` that is not NaN (a NaN `a` gives `b`, as `f64::max` does), as one
+/// `maxsd`.
+#[inline(always)]
+fn max_of(a: f64, b: f64) -> f64 {
     if a > b {
         a
     } else {
@@ -395,7 +454,9 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
                     h: remaining,
                 });
             }
-            let mut h = self.h.min(h_max).min(remaining);
+            // `f64::min` of the three, as two `minsd`: `remaining` is not NaN, and a NaN
+            // `self.h` or `h_max` is ignored as `f64::min` would.
+            let mut h = min_of(h_max, min_of(self.h, remaining));
             // Avoid a sliver of a last step: stretch to the end when within 1 %.
             let last = h >= remaining * 0.99;
             if last {
@@ -403,7 +464,10 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
             }
             // Collapse: below `h_min_rel` (relative to |t|, at least 1 s) or below what
             // `t + h` can resolve (Hairer's 0.1 |h| <= |t| · uround).
-            let h_min = (h_min_rel * self.t.abs().max(1.0)).max(10.0 * f64::EPSILON * self.t.abs());
+            let h_min = max_of(
+                h_min_rel * self.t.abs().max(1.0),
+                10.0 * f64::EPSILON * self.t.abs(),
+            );
             if h.is_nan() || h <= 0.0 || (h < h_min && !last) {
                 return Err(OdeError::StepSizeTooSmall { t: self.t, h });
             }
@@ -457,12 +521,12 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
         let mut h_new = self.control.accepted(h, err, after_reject);
         if last {
             // Keep the proposal from the error estimate, not the clipped step.
-            h_new = h_new.max(h);
+            h_new = max_of(h_new, h);
         }
         self.t = t1;
         self.y = y_new;
         self.f = self.k.as_ref()[T::STAGES];
-        self.h = h_new.min(self.settings.h_max);
+        self.h = min_of(self.settings.h_max, h_new);
         self.stats.steps += 1;
         DenseOutput { t0, h, r }
     }
@@ -521,9 +585,15 @@ impl<T: Tableau<N>, const N: usize> Rk<T, N> {
             r[3][i] = ydiff - h * k[T::STAGES][i] - bspl;
         }
         for (m, dm) in T::D.iter().enumerate() {
-            weighted(h, dm, k, &mut r[4 + m]);
+            let acc = combination::<N, true>(dm, k);
+            for i in 0..N {
+                r[4 + m][i] = h * acc[i];
+            }
         }
-        all_finite(r).then_some(rows)
+        // Rows 0–2 need no test of their own: the attempt's `y_new` is finite, so `y` (row 0)
+        // is, and row 3 is rows 1 and 2 combined by subtractions, which is not finite if
+        // either of them is not.
+        all_finite(&r[3..]).then_some(rows)
     }
 }
 
@@ -1106,6 +1176,47 @@ pub(crate) mod tests {
             for t_end in [1.0, 0.5, f64::NAN] {
                 let e = s.step(t_end, &mut rhs).unwrap_err();
                 assert!(matches!(e, OdeError::StepSizeTooSmall { .. }), "{e:?}");
+            }
+        }
+        check::<DormandPrince54>();
+        check::<Tsitouras54>();
+        check::<DormandPrince853>();
+    }
+
+    /// A stage that is not finite rejects the attempt whichever stage it is, those the
+    /// propagated solution or the dense output weights by zero (skipped in their sums)
+    /// included: the first attempt's stage `j` is NaN, the step is retried and the accepted
+    /// step is the one from a fresh, finite attempt. The right-hand side maps a state that is
+    /// not finite to the exact solution's derivative, so that the NaN reaches neither the
+    /// solution nor the error estimate through the later stages (which stay accurate).
+    #[test]
+    fn a_non_finite_stage_rejects_the_attempt_whatever_its_weight() {
+        fn check<T: Tableau<1>>() {
+            let settings = Settings {
+                rtol: 1e-6,
+                atol: 1e-6,
+                ..Settings::default()
+            };
+            let stages = T::stages().as_ref().len();
+            for j in 1..stages {
+                // Calls 1 and 2 are `f(t0, y0)` and the starting-step probe; the first
+                // attempt evaluates stage `s` in call `2 + s` (its dense-output stages last).
+                let mut calls = 0;
+                let mut rhs = |t: f64, y: &[f64; 1], dy: &mut [f64; 1]| {
+                    calls += 1;
+                    dy[0] = if calls == 2 + j {
+                        f64::NAN
+                    } else if y[0].is_finite() {
+                        -y[0]
+                    } else {
+                        -(-t).exp()
+                    };
+                };
+                let mut s = Rk::<T, 1>::new(settings, 0.0, [1.0], &mut rhs).unwrap();
+                let d = s.step(1.0, &mut rhs).unwrap();
+                assert_eq!(s.stats.rejected, 1, "stage {j} of {stages}");
+                assert!(s.y[0].is_finite() && d.eval(0.5 * (d.t0 + d.t1()))[0].is_finite());
+                assert!((s.y[0] - (-s.t).exp()).abs() < 1e-6, "stage {j}: {}", s.y[0]);
             }
         }
         check::<DormandPrince54>();
