@@ -3091,16 +3091,9 @@ mod tests {
     fn check<const N: usize>(m: &Model, states: &[[f64; N]], law: FillLaw) {
         let track = m.wind.track(m.release.heading);
         for &(h0, vh0) in &[(300.0, -20.0), (6000.0, -50.0)] {
-            let env = Env {
-                atm: &m.atmosphere,
-                air: m.atmosphere.air(),
-                band: if N == PLANAR {
-                    m.wind.band(h0, vh0)
-                } else {
-                    track.band(h0, vh0)
-                },
-                calm: m.wind.is_calm(),
-            };
+            let mut y0 = [0.0; N];
+            (y0[1], y0[3]) = (h0, vh0);
+            let env = env_at(m, &track, &y0);
             for (cfg, kind) in configs(law) {
                 assert_eq!(sum_kind(&cfg), kind);
                 let fns = StageFns::<N>::of(&cfg, &env);
