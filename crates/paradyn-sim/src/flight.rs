@@ -328,22 +328,9 @@ fn rhs_light<const N: usize>(
     dy: &mut [f64; N],
     aux: &mut Aux,
 ) {
-    light_fn::<N>(cfg, env)(cfg, env, t, y, dy, aux);
-}
-
-/// [`rhs_light`]'s function for the piece of `cfg` in `env`: specialised as the integrator's
-/// stages are ([`StageFns`]), with the general one's evaluation above the top (the density
-/// at the top, `nan_above_top` false).
-fn light_fn<const N: usize>(cfg: &Config, env: &Env) -> EvalFn<N> {
-    match (sum_kind(cfg), env.calm) {
-        (STORE, true) => stage::<N, STORE, CALM, false>,
-        (STORE, false) => stage::<N, STORE, WINDY, false>,
-        (FULL, true) => stage::<N, FULL, CALM, false>,
-        (FULL, false) => stage::<N, FULL, WINDY, false>,
-        (FILLING, true) => stage::<N, FILLING, CALM, false>,
-        (FILLING, false) => stage::<N, FILLING, WINDY, false>,
-        _ => general_stage::<N, false>,
-    }
+    // Specialised as the integrator's stages are, with the general evaluation's way above
+    // the top (the density at the top, `nan_above_top` false).
+    (StageFns::<N>::of::<false>(cfg, env).eval)(cfg, env, t, y, dy, aux);
 }
 
 /// The integrator's stages light; at an attempt's new point (`Rhs::eval_step_end`) the loads
@@ -373,7 +360,7 @@ impl<'a, const N: usize> StepRhs<'a, N> {
             cfg,
             env,
             aux,
-            stage: StageFns::of(cfg, env),
+            stage: StageFns::of::<true>(cfg, env),
         }
     }
 }
@@ -422,25 +409,26 @@ const CALM: u8 = 1;
 const WINDY: u8 = 2;
 
 impl<const N: usize> StageFns<N> {
-    /// The functions for the piece of `cfg` in `env`.
-    fn of(cfg: &Config, env: &Env) -> Self {
+    /// The functions for the piece of `cfg` in `env`; `eval` with [`rhs_core`]'s
+    /// `nan_above_top` `TOP_NAN` (true for the integrator's stages, false for [`rhs_light`]).
+    fn of<const TOP_NAN: bool>(cfg: &Config, env: &Env) -> Self {
         match (sum_kind(cfg), env.calm) {
-            (STORE, true) => Self::kind::<STORE, CALM>(),
-            (STORE, false) => Self::kind::<STORE, WINDY>(),
-            (FULL, true) => Self::kind::<FULL, CALM>(),
-            (FULL, false) => Self::kind::<FULL, WINDY>(),
-            (FILLING, true) => Self::kind::<FILLING, CALM>(),
-            (FILLING, false) => Self::kind::<FILLING, WINDY>(),
+            (STORE, true) => Self::kind::<STORE, CALM, TOP_NAN>(),
+            (STORE, false) => Self::kind::<STORE, WINDY, TOP_NAN>(),
+            (FULL, true) => Self::kind::<FULL, CALM, TOP_NAN>(),
+            (FULL, false) => Self::kind::<FULL, WINDY, TOP_NAN>(),
+            (FILLING, true) => Self::kind::<FILLING, CALM, TOP_NAN>(),
+            (FILLING, false) => Self::kind::<FILLING, WINDY, TOP_NAN>(),
             _ => Self {
-                eval: general_stage::<N, true>,
+                eval: general_stage::<N, TOP_NAN>,
                 end: general_end::<N>,
             },
         }
     }
 
-    fn kind<const SUM: u8, const WIND: u8>() -> Self {
+    fn kind<const SUM: u8, const WIND: u8, const TOP_NAN: bool>() -> Self {
         Self {
-            eval: stage::<N, SUM, WIND, true>,
+            eval: stage::<N, SUM, WIND, TOP_NAN>,
             end: stage_end::<N, SUM, WIND>,
         }
     }
@@ -3096,7 +3084,7 @@ mod tests {
             let env = env_at(m, &track, &y0);
             for (cfg, kind) in configs(law) {
                 assert_eq!(sum_kind(&cfg), kind);
-                let fns = StageFns::<N>::of(&cfg, &env);
+                let fns = StageFns::<N>::of::<true>(&cfg, &env);
                 for y in states {
                     for t in [11.9, 12.0, 12.07, 12.19, 12.2, 12.6] {
                         let (mut a0, mut a1) = (Aux::default(), Aux::default());
